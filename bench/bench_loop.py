@@ -1,0 +1,108 @@
+"""Closed-loop throughput: robofdc's batched loop vs the naive loops a user would write.
+
+robofdc: plant (full PUMA 560, RK4 per 1 ms period) + computed-torque PID on the
+nominal model, numba-batched. Naive baselines, one robot, 1 kHz, same control law
+structure (one inverse-dynamics call for computed torque + one forward-dynamics call,
+semi-implicit Euler): roboticstoolbox (``rne`` + ``accel``) and Pinocchio
+(``rnea`` + ``aba``). The naive loops do *less* work per step (Euler, 1 forward
+dynamics call) than robofdc's (RK4, 4 calls), so the ratios understate the speed-up.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+
+def _median_rate(fn, steps: int, repeats: int) -> float:
+    rates = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        rates.append(steps / (time.perf_counter() - t0))
+    return float(np.median(rates))
+
+
+def robofdc_rate(n_runs: int, n_steps: int, repeats: int) -> float:
+    from robofdc.control import ComputedTorquePID
+    from robofdc.faults import FaultBatch, FaultSpec
+    from robofdc.robots import puma560
+    from robofdc.scenario import Scenario
+    from robofdc.sim import simulate
+
+    s = Scenario()
+    plant = puma560()
+    ctl = ComputedTorquePID(s.model.apply(plant))
+    faults = FaultBatch.from_specs([FaultSpec("actuator", joint=2, onset_s=0.1)] * n_runs)
+
+    def go():
+        simulate(plant, ctl, s.trajectory, faults, dt=1e-3, n_steps=n_steps, seed=0,
+                 position_std=s.noise.position_std, torque_std=s.noise.torque_std)
+
+    simulate(plant, ctl, s.trajectory, FaultBatch.from_specs([FaultSpec("none")]), dt=1e-3,
+             n_steps=4, seed=0, position_std=s.noise.position_std,
+             torque_std=s.noise.torque_std)  # compile the kernels outside the timing
+    return _median_rate(go, n_runs * n_steps, repeats)
+
+
+def naive_rtb_rate(n_steps: int, repeats: int) -> float:
+    import roboticstoolbox as rtb
+    from robofdc.trajectory import SinusoidTrajectory
+    robot = rtb.models.DH.Puma560()
+    ref = SinusoidTrajectory().evaluate(np.arange(n_steps) * 1e-3)
+    kp, kd = 675.0, 45.0
+
+    def go():
+        q, qd = ref.q[0].copy(), ref.qd[0].copy()
+        for k in range(n_steps):
+            a = ref.qdd[k] + kd * (ref.qd[k] - qd) + kp * (ref.q[k] - q)
+            tau = robot.rne(q, qd, a)
+            qdd = robot.accel(q, qd, tau)
+            qd = qd + 1e-3 * qdd
+            q = q + 1e-3 * qd
+
+    return _median_rate(go, n_steps, repeats)
+
+
+def naive_pinocchio_rate(n_steps: int, repeats: int) -> float:
+    import pinocchio as pin
+    from robofdc.robots import puma560
+    from robofdc.trajectory import SinusoidTrajectory
+    model = puma560().pin_model
+    data = model.createData()
+    ref = SinusoidTrajectory().evaluate(np.arange(n_steps) * 1e-3)
+    kp, kd = 675.0, 45.0
+
+    def go():
+        q, qd = ref.q[0].copy(), ref.qd[0].copy()
+        for k in range(n_steps):
+            a = ref.qdd[k] + kd * (ref.qd[k] - qd) + kp * (ref.q[k] - q)
+            tau = pin.rnea(model, data, q, qd, a)
+            qdd = pin.aba(model, data, q, qd, tau)
+            qd = qd + 1e-3 * qdd
+            q = q + 1e-3 * qd
+
+    return _median_rate(go, n_steps, repeats)
+
+
+def run(report: dict, quick: bool = False) -> dict:
+    n_batch = 1000
+    batch_steps = 200 if quick else 1000
+    single_steps = 1000 if quick else 5000
+    r = 3 if quick else 5
+    report["batch_runs"] = n_batch
+    report["batch_steps_per_s"] = robofdc_rate(n_batch, batch_steps, r)
+    report["single_steps_per_s"] = robofdc_rate(1, single_steps, r)
+    report["rtb_naive_steps_per_s"] = naive_rtb_rate(100 if quick else 300, 3)
+    report["pinocchio_naive_steps_per_s"] = naive_pinocchio_rate(2000 if quick else 10000, r)
+    report["batch_vs_rtb"] = report["batch_steps_per_s"] / report["rtb_naive_steps_per_s"]
+    report["single_vs_rtb"] = report["single_steps_per_s"] / report["rtb_naive_steps_per_s"]
+    report["batch_vs_pinocchio"] = report["batch_steps_per_s"] / report["pinocchio_naive_steps_per_s"]
+    report["single_vs_pinocchio"] = report["single_steps_per_s"] / report["pinocchio_naive_steps_per_s"]
+    for k in ("batch_steps_per_s", "single_steps_per_s", "rtb_naive_steps_per_s",
+              "pinocchio_naive_steps_per_s"):
+        print(f"  {k:<30} {report[k]:>14,.0f} robot-steps/s")
+    for k in ("batch_vs_rtb", "single_vs_rtb", "batch_vs_pinocchio", "single_vs_pinocchio"):
+        print(f"  {k:<30} {report[k]:>14.1f} x")
+    return report

@@ -1,0 +1,61 @@
+"""robofdc benchmarks: one command, figures and ratios against baselines measured in the same run.
+
+    make bench            # or: .venv/bin/python bench/run.py [--only NAME ...] [--quick]
+
+Prints every figure and writes ``bench/results.json``. Timings are medians of repeats;
+these machines are noisy, so compare ratios measured in one run rather than absolute
+numbers across runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+#: Benchmark modules in ``bench/`` with a ``run(report) -> report`` function.
+SUITES = ("bench_loop", "bench_fuzzy", "bench_observers", "bench_control", "bench_diagnosis")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", nargs="*", choices=SUITES, help="run only these suites")
+    ap.add_argument("--quick", action="store_true", help="smaller sizes (smoke run)")
+    ap.add_argument("--out", type=Path, default=HERE / "results.json")
+    args = ap.parse_args(argv)
+    report: dict = {"machine": {"python": platform.python_version(), "cpu": platform.processor(),
+                                "platform": platform.platform()},
+                    "quick": bool(args.quick)}
+    for name in args.only or SUITES:
+        try:
+            mod = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            print(f"[{name}] skipped: {exc}")
+            continue
+        t0 = time.perf_counter()
+        print(f"[{name}]")
+        kwargs = {"quick": True} if args.quick and "quick" in mod.run.__code__.co_varnames else {}
+        report = mod.run(report, **kwargs)
+        print(f"[{name}] done in {time.perf_counter() - t0:.1f} s")
+    if args.out.exists():
+        old = json.loads(args.out.read_text())
+        old.update(report)
+        report = old
+    tmp = args.out.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(report, indent=2, sort_keys=True, default=float))
+    tmp.replace(args.out)
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,38 @@
+"""``robofdc simulate``: closed-loop runs of one scenario, saved as Parquet with labels."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from robofdc.cli.common import (add_scenario_flags, check_output_path, progress_bar,
+                                scenario_overrides)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("simulate", help="closed-loop PUMA 560 runs with faults")
+    add_scenario_flags(p)
+    p.add_argument("--out", type=Path, help="Parquet file for the recorded runs and labels")
+    p.add_argument("--plot", type=Path, help="PNG: normal vs faulty position and torque")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from robofdc.config import load_scenario
+    from robofdc.experiments.simulate import run_simulate_command
+
+    check_output_path("--out", args.out, (".parquet",))
+    check_output_path("--plot", args.plot, (".png",))
+    scenario, _ = load_scenario(args.config, scenario_overrides(args))
+    update, close = progress_bar(scenario.simulation.n_steps, "simulate")
+    try:
+        res = run_simulate_command(scenario, args.out, args.plot, progress=update)
+    finally:
+        close()
+    n_runs, n_steps, _ = res.q.shape
+    print(f"simulated {n_runs} run(s) x {n_steps} ticks "
+          f"({scenario.fault.kind} fault) at {scenario.simulation.rate_hz:g} Hz")
+    for label, path in (("data", args.out), ("figure", args.plot)):
+        if path is not None:
+            print(f"{label}: {path}")
+    return 0

@@ -1,0 +1,86 @@
+"""Computed-torque PID on the nominal model: the loop's baseline controller.
+
+``tau = FD_nom^-1(y, v_hat, qdd_ref + Kd (qd_ref - v_hat) + Kp (q_ref - y) + Ki int e)``,
+i.e. one nominal inverse-dynamics (RNEA) call per tick. With a triple pole at
+``-w`` the error dynamics ``e''' + Kd e'' + Kp e' + Ki e = 0`` give ``Kd = 3w``,
+``Kp = 3w^2``, ``Ki = w^3``. The integral term removes the steady error caused by the
+friction the nominal model does not have. The velocity ``v_hat`` is the measured
+position differentiated and low-pass filtered (first order, ``velocity_cutoff_hz``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+from robofdc import dynamics as dyn
+from robofdc.robots import RobotModel
+from robofdc.sim.interfaces import ObserverOutput
+from robofdc.trajectory import Reference
+
+
+class CTCState(NamedTuple):
+    """Baseline controller state, each (n_runs, n_joints)."""
+
+    y_prev: np.ndarray      # last measured position, rad
+    v_hat: np.ndarray       # filtered velocity estimate, rad/s
+    e_int: np.ndarray       # integral of the position error, rad*s
+
+
+@nb.njit(cache=True, parallel=True)
+def _ctc_step(p, y, y_prev, v_hat, e_int, q_ref, qd_ref, qdd_ref, kp, kd, ki, alpha, dt,
+              v_out, e_out, tau_out):
+    N, n = y.shape
+    for r in nb.prange(N):
+        a = np.empty(n)
+        for i in range(n):
+            raw = (y[r, i] - y_prev[r, i]) / dt
+            v = v_hat[r, i] + alpha * (raw - v_hat[r, i])
+            e = q_ref[r, i] - y[r, i]
+            ei = e_int[r, i] + e * dt
+            v_out[r, i] = v
+            e_out[r, i] = ei
+            a[i] = qdd_ref[r, i] + kd * (qd_ref[r, i] - v) + kp * e + ki * ei
+        dyn.inverse_dynamics(p, y[r], v_out[r], a, tau_out[r])
+
+
+@dataclass(frozen=True)
+class ComputedTorquePID:
+    """Computed-torque PID on a nominal model.
+
+    Parameters
+    ----------
+    model : RobotModel
+        Nominal model (never the plant).
+    bandwidth_rad_s : float
+        Triple pole of the error dynamics, rad/s.
+    velocity_cutoff_hz : float
+        Cut-off of the velocity low-pass, Hz.
+    """
+
+    model: RobotModel
+    bandwidth_rad_s: float = 15.0
+    velocity_cutoff_hz: float = 40.0
+    name: str = "CTC"
+
+    def init(self, y0: np.ndarray, ref0: Reference, dt: float) -> CTCState:
+        y0 = np.ascontiguousarray(y0, dtype=float)
+        v0 = np.ascontiguousarray(np.broadcast_to(ref0.qd, y0.shape), dtype=float)
+        return CTCState(y0.copy(), v0.copy(), np.zeros_like(y0))
+
+    def step(self, state: CTCState, y: np.ndarray, ref: Reference,
+             est: ObserverOutput | None, dt: float) -> tuple[CTCState, np.ndarray]:
+        w = self.bandwidth_rad_s
+        tf = 1.0 / (2.0 * np.pi * self.velocity_cutoff_hz)
+        shape = y.shape
+        v = np.empty(shape)
+        e = np.empty(shape)
+        tau = np.empty(shape)
+        qr, qdr, qddr = (np.broadcast_to(x, shape) for x in ref)
+        _ctc_step(self.model.params, y, state.y_prev, state.v_hat, state.e_int,
+                  np.ascontiguousarray(qr), np.ascontiguousarray(qdr), np.ascontiguousarray(qddr),
+                  3.0 * w * w, 3.0 * w, w ** 3, dt / (tf + dt), dt, v, e, tau)
+        return CTCState(y.copy(), v, e), tau

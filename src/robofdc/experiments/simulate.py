@@ -1,0 +1,124 @@
+"""``robofdc simulate``: closed-loop runs of one scenario, saved with their labels."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+
+from robofdc import __version__
+from robofdc.config import SCENARIO_SECTIONS, to_toml
+from robofdc.control import ComputedTorquePID
+from robofdc.faults import CLASSES, FaultBatch, FaultSpec
+from robofdc.io import atomic_outputs, write_table
+from robofdc.robots import RobotModel, puma560
+from robofdc.scenario import Scenario
+from robofdc.sim import SimResult, simulate
+
+
+def build_models(scenario: Scenario) -> tuple[RobotModel, RobotModel]:
+    """The plant (full PUMA 560) and the nominal model the scenario's mismatch gives."""
+    plant = puma560(motor_inertia=True, friction=True)
+    return plant, scenario.model.apply(plant)
+
+
+def baseline_controller(scenario: Scenario, nominal: RobotModel) -> ComputedTorquePID:
+    c = scenario.controller
+    return ComputedTorquePID(nominal, c.bandwidth_rad_s, c.velocity_cutoff_hz)
+
+
+def run_scenario(scenario: Scenario, fault: FaultSpec | None = None, runs: int | None = None,
+                 progress=None) -> SimResult:
+    """Simulate ``runs`` runs (default: the scenario's) of the scenario's fault (or ``fault``).
+
+    The runs share the fault and differ in their measurement noise.
+    """
+    plant, nominal = build_models(scenario)
+    scenario.trajectory.check_limits(plant.q_min, plant.q_max)
+    sim = scenario.simulation
+    n_runs = sim.runs if runs is None else runs
+    spec = scenario.fault if fault is None else fault
+    faults = FaultBatch.from_specs([spec] * n_runs, plant.n_joints)
+    return simulate(plant, baseline_controller(scenario, nominal), scenario.trajectory, faults,
+                    dt=sim.dt, n_steps=sim.n_steps, seed=sim.seed,
+                    position_std=scenario.noise.position_std,
+                    torque_std=scenario.noise.torque_std, progress=progress)
+
+
+def result_columns(res: SimResult) -> dict[str, np.ndarray]:
+    """Long-format columns: one row per (run, tick); joint channels suffixed 1..n."""
+    n_runs, n_steps, n = res.q.shape
+    cols: dict[str, np.ndarray] = {
+        "run": np.repeat(np.arange(n_runs, dtype=np.int32), n_steps),
+        "t": np.tile(res.t, n_runs),
+        "fault_class": res.fault_class.reshape(-1),
+        "fault_name": np.asarray(CLASSES)[res.fault_class.reshape(-1)],
+        "fault_joint": res.fault_joint.reshape(-1),
+    }
+    for key, arr in (("q", res.q), ("qd", res.qd), ("y", res.y), ("tau", res.tau),
+                     ("tau_meas", res.tau_meas)):
+        for j in range(n):
+            cols[f"{key}{j + 1}"] = arr[:, :, j].reshape(-1)
+    for j in range(n):
+        cols[f"q_ref{j + 1}"] = np.tile(res.q_ref[:, j], n_runs)
+    return cols
+
+
+def scenario_metadata(scenario: Scenario) -> dict[str, str]:
+    sections = {name: getattr(scenario, name) for name in SCENARIO_SECTIONS}
+    return {"robofdc.version": __version__, "robofdc.config": to_toml(sections),
+            "robofdc.units": json.dumps({"t": "s", "q": "rad", "qd": "rad/s", "y": "rad",
+                                         "tau": "N*m", "tau_meas": "N*m", "q_ref": "rad"})}
+
+
+def plot_normal_vs_faulty(normal: SimResult, faulty: SimResult, path: str | Path,
+                          title: str) -> None:
+    """Paper Fig. 2: per joint, position and torque of the normal and the faulty run."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = normal.q.shape[2]
+    fig, axes = plt.subplots(n, 2, figsize=(11, 2.0 * n), sharex=True, constrained_layout=True)
+    for j in range(n):
+        ax = axes[j, 0]
+        ax.plot(normal.t, np.rad2deg(normal.q[0, :, j]), color="tab:blue", lw=1.2, label="normal")
+        ax.plot(faulty.t, np.rad2deg(faulty.q[0, :, j]), color="tab:red", lw=1.0, ls="--",
+                label="faulty")
+        ax.set_ylabel(f"q{j + 1} [deg]")
+        ax = axes[j, 1]
+        ax.plot(normal.t, normal.tau[0, :, j], color="tab:blue", lw=1.0, label="normal")
+        ax.plot(faulty.t, faulty.tau[0, :, j], color="tab:red", lw=0.8, ls="--", label="faulty")
+        ax.set_ylabel(f"tau{j + 1} [N m]")
+    axes[0, 0].set_title("joint position (true)")
+    axes[0, 1].set_title("commanded joint torque")
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle(title)
+    fig.savefig(path, dpi=110, format="png")
+    plt.close(fig)
+
+
+def run_simulate_command(scenario: Scenario, out: Path | None, plot: Path | None,
+                         progress=None) -> SimResult:
+    """Simulate, then write the Parquet table and the figure (atomically, together)."""
+    res = run_scenario(scenario, progress=progress)
+    normal = None
+    if plot is not None:
+        if scenario.fault.kind == "none":
+            normal = res
+        else:
+            normal = run_scenario(scenario, fault=dataclasses.replace(scenario.fault, kind="none"),
+                                  runs=1)
+    with atomic_outputs() as outs:
+        if out is not None:
+            write_table(outs.path(out), result_columns(res), scenario_metadata(scenario))
+        if plot is not None:
+            f = scenario.fault
+            what = "normal" if f.kind == "none" else (
+                f"{f.kind} fault on joint(s) {','.join(map(str, f.joint))} at {f.onset_s:g} s")
+            plot_normal_vs_faulty(normal, res, outs.path(plot), f"PUMA 560, {what}")
+    return res

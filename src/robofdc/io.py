@@ -1,0 +1,76 @@
+"""Atomic output files and Parquet tables.
+
+Every output is written under a temporary name in its target directory and renamed
+into place only when *all* outputs of a command are complete, so a failed or
+interrupted command leaves nothing half-written.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+
+class OutputSet:
+    """Temporary paths for a command's outputs, committed together."""
+
+    def __init__(self) -> None:
+        self._pending: list[tuple[Path, Path]] = []
+
+    def path(self, final: str | Path) -> Path:
+        """A temporary path to write ``final``'s content to (same directory)."""
+        final = Path(final)
+        final.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp" + final.suffix,
+                                   dir=final.parent)
+        os.close(fd)
+        self._pending.append((Path(tmp), final))
+        return Path(tmp)
+
+    def _commit(self) -> None:
+        for tmp, final in self._pending:
+            os.replace(tmp, final)
+        self._pending.clear()
+
+    def _abort(self) -> None:
+        for tmp, _ in self._pending:
+            try:
+                tmp.unlink()
+            except FileNotFoundError:
+                pass
+        self._pending.clear()
+
+
+@contextmanager
+def atomic_outputs() -> Iterator[OutputSet]:
+    """Context manager: write to ``outs.path(final)``; all renamed on success only."""
+    outs = OutputSet()
+    try:
+        yield outs
+    except BaseException:
+        outs._abort()
+        raise
+    outs._commit()
+
+
+def write_table(path: str | Path, columns: Mapping[str, np.ndarray],
+                metadata: Mapping[str, str] | None = None) -> None:
+    """Write columns (equal-length 1-D arrays) to a Parquet file with key/value metadata."""
+    table = pa.table({k: pa.array(np.asarray(v)) for k, v in columns.items()})
+    if metadata:
+        table = table.replace_schema_metadata({k.encode(): v.encode() for k, v in metadata.items()})
+    pq.write_table(table, path, compression="zstd")
+
+
+def read_table(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """Columns and metadata of a Parquet file written by :func:`write_table`."""
+    table = pq.read_table(path)
+    meta = {k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()}
+    return {name: table.column(name).to_numpy() for name in table.column_names}, meta

@@ -1,0 +1,133 @@
+"""A scenario: everything that defines one simulated experiment.
+
+The defaults are chosen on physical grounds, not to produce any result:
+
+* 1 kHz control, the usual rate of joint-level robot control;
+* position noise 0.001 deg std, the order of a PUMA 560 encoder's quantisation
+  (about 4000 counts per motor revolution through gear ratios of 53-108 gives
+  ~2.5e-5 rad per count);
+* torque noise 0.01 N*m std on the torque the observers read (the commanded motor
+  torque seen through current sensing), one twentieth of the actuator fault;
+* the nominal model of observers and controllers is the rigid-body model with motor
+  inertia but **without friction** and with link masses and inertias 5 % too large:
+  the "uncertain conditions" of the paper. Friction is what a fault must be told from
+  (Coulomb friction is 25 N*m on joint 1, two orders above the 0.2 N*m fault).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from robofdc.faults import FaultSpec
+from robofdc.params import check_bool, check_int, check_real, check_vector, param, set_field
+from robofdc.trajectory import N_JOINTS, SinusoidTrajectory
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """Time base and batch size."""
+
+    duration_s: float = param(3.0, "s", "simulated time per run")
+    rate_hz: float = param(1000.0, "Hz", "control (and sampling) rate")
+    runs: int = param(1, "-", "number of runs simulated together")
+    seed: int = param(0, "-", "seed of every random draw")
+
+    def __post_init__(self) -> None:
+        set_field(self, "duration_s", check_real("duration_s", self.duration_s,
+                                                 low=0.0, low_open=True, high=1e5))
+        set_field(self, "rate_hz", check_real("rate_hz", self.rate_hz,
+                                              low=0.0, low_open=True, high=1e6))
+        set_field(self, "runs", check_int("runs", self.runs, low=1, high=10_000_000))
+        set_field(self, "seed", check_int("seed", self.seed, low=0, high=2**63 - 1))
+        if self.n_steps < 2:
+            from robofdc.errors import bad
+            raise bad("duration_s", "at least two control periods",
+                      f"{self.duration_s} s at {self.rate_hz} Hz")
+
+    @property
+    def dt(self) -> float:
+        """Control period, s."""
+        return 1.0 / self.rate_hz
+
+    @property
+    def n_steps(self) -> int:
+        """Number of recorded control ticks ``t_k = k * dt``, ``k = 0 .. n_steps-1``."""
+        return int(round(self.duration_s * self.rate_hz))
+
+
+@dataclass(frozen=True)
+class NoiseSpec:
+    """Gaussian measurement noise, independent per channel and step."""
+
+    position_deg: tuple[float, ...] = param(
+        (0.001,) * N_JOINTS, "deg", "std of the joint-position measurement noise")
+    torque_Nm: tuple[float, ...] = param(
+        (0.01,) * N_JOINTS, "N*m", "std of the joint-torque measurement noise")
+
+    def __post_init__(self) -> None:
+        set_field(self, "position_deg", check_vector("position_deg", self.position_deg,
+                                                     N_JOINTS, low=0.0, high=90.0))
+        set_field(self, "torque_Nm", check_vector("torque_Nm", self.torque_Nm,
+                                                  N_JOINTS, low=0.0, high=1e4))
+
+    @property
+    def position_std(self) -> np.ndarray:
+        """Position noise std, rad, shape (6,)."""
+        return np.deg2rad(self.position_deg)
+
+    @property
+    def torque_std(self) -> np.ndarray:
+        """Torque noise std, N*m, shape (6,)."""
+        return np.asarray(self.torque_Nm, dtype=float)
+
+
+@dataclass(frozen=True)
+class ModelMismatch:
+    """How the nominal model (used by observers and controllers) differs from the plant."""
+
+    friction: bool = param(False, "-", "whether the nominal model includes friction")
+    friction_scale: float = param(1.0, "-", "nominal/plant friction ratio (if friction)")
+    mass_scale: float = param(1.05, "-", "nominal/plant link-mass ratio")
+    inertia_scale: float = param(1.05, "-", "nominal/plant link-inertia ratio")
+    armature_scale: float = param(1.0, "-", "nominal/plant motor-inertia ratio")
+
+    def __post_init__(self) -> None:
+        set_field(self, "friction", check_bool("friction", self.friction))
+        for name in ("friction_scale", "mass_scale", "inertia_scale", "armature_scale"):
+            set_field(self, name, check_real(name, getattr(self, name), low=0.0,
+                                             low_open=True, high=100.0))
+
+    def apply(self, plant):
+        """The nominal model of ``plant`` (a :class:`robofdc.robots.RobotModel`)."""
+        scale = self.friction_scale if self.friction else 1.0
+        return plant.scaled(mass=self.mass_scale, inertia=self.inertia_scale,
+                            armature=self.armature_scale, viscous_friction=scale,
+                            coulomb_friction=scale, friction=self.friction and plant.friction)
+
+
+@dataclass(frozen=True)
+class BaselineControl:
+    """Computed-torque PID on the nominal model (the loop's baseline controller)."""
+
+    bandwidth_rad_s: float = param(15.0, "rad/s", "triple closed-loop pole of the error dynamics")
+    velocity_cutoff_hz: float = param(40.0, "Hz", "low-pass cut-off of the velocity estimate")
+
+    def __post_init__(self) -> None:
+        set_field(self, "bandwidth_rad_s", check_real("bandwidth_rad_s", self.bandwidth_rad_s,
+                                                      low=0.0, low_open=True, high=1e3))
+        set_field(self, "velocity_cutoff_hz", check_real(
+            "velocity_cutoff_hz", self.velocity_cutoff_hz, low=0.0, low_open=True, high=1e5))
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One experiment: time base, reference, fault, noise, model mismatch, controller."""
+
+    simulation: SimulationSettings = field(default_factory=SimulationSettings)
+    trajectory: SinusoidTrajectory = field(default_factory=SinusoidTrajectory)
+    fault: FaultSpec = field(default_factory=FaultSpec)
+    noise: NoiseSpec = field(default_factory=NoiseSpec)
+    model: ModelMismatch = field(default_factory=ModelMismatch)
+    controller: BaselineControl = field(default_factory=BaselineControl)

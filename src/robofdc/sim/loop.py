@@ -1,0 +1,194 @@
+"""The closed-loop batch simulator and the offline observer loop."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import NamedTuple
+
+import numpy as np
+
+from robofdc.faults import FaultBatch
+from robofdc.robots import RobotModel
+from robofdc.sim.interfaces import Controller, Observer, ObserverOutput
+from robofdc.sim.plant import NoiseStream, measure_batch, plant_scratch, plant_step_batch
+from robofdc.trajectory import Reference, SinusoidTrajectory
+
+
+class SimResult(NamedTuple):
+    """Recorded closed-loop runs; every series is sampled at the control ticks.
+
+    Attributes
+    ----------
+    t : ndarray of shape (n_steps,)
+        Tick times, s.
+    q, qd : ndarray of shape (n_runs, n_steps, n_joints)
+        True joint position (rad) and velocity (rad/s).
+    y : ndarray of shape (n_runs, n_steps, n_joints)
+        Measured position (sensor fault and noise included), rad.
+    tau : ndarray of shape (n_runs, n_steps, n_joints)
+        Commanded torque, N*m (the plant also receives the actuator fault).
+    tau_meas : ndarray of shape (n_runs, n_steps, n_joints)
+        Torque as the observers read it (commanded + measurement noise), N*m.
+    q_ref : ndarray of shape (n_steps, n_joints)
+        Reference position, rad.
+    fault_class, fault_joint : ndarray of shape (n_runs, n_steps), int8
+        Labels (see :mod:`robofdc.faults`).
+    observers : dict of str -> ObserverOutput
+        Each observer's outputs, arrays of shape (n_runs, n_steps, n_joints).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    y: np.ndarray
+    tau: np.ndarray
+    tau_meas: np.ndarray
+    q_ref: np.ndarray
+    fault_class: np.ndarray
+    fault_joint: np.ndarray
+    observers: dict
+
+
+def simulate(plant: RobotModel, controller: Controller, trajectory: SinusoidTrajectory,
+             faults: FaultBatch, *, dt: float, n_steps: int, seed: int,
+             position_std: np.ndarray, torque_std: np.ndarray,
+             observers: Mapping[str, Observer] | None = None, feedback: str | None = None,
+             substeps: int = 1, record: bool = True,
+             progress: Callable[[int], None] | None = None) -> SimResult:
+    """Simulate a batch of closed-loop runs.
+
+    Every run starts on the reference (``q = q_ref(0)``, ``qd = qd_ref(0)``); run ``r``
+    gets fault row ``r`` of ``faults`` and noise from its own generator (see
+    :class:`~robofdc.sim.plant.NoiseStream`), so the result does not depend on how
+    runs are batched.
+
+    Parameters
+    ----------
+    plant : RobotModel
+        The simulated robot (the *true* model).
+    controller : Controller
+        Uses its own (nominal) model.
+    trajectory : SinusoidTrajectory
+        Reference, common to every run.
+    faults : FaultBatch
+        One row per run; its length sets ``n_runs``.
+    dt : float
+        Control period, s.
+    n_steps : int
+        Recorded ticks ``t_k = k dt``, ``k = 0 .. n_steps - 1``.
+    seed : int
+        Seed of the measurement noise.
+    position_std, torque_std : ndarray of shape (n_joints,)
+        Measurement-noise std, rad and N*m.
+    observers : mapping of name -> Observer, optional
+        Run in the loop on ``(y, tau_meas)``.
+    feedback : str, optional
+        Name of the observer whose output the controller receives (``est``).
+    substeps : int
+        RK4 steps per control period.
+    record : bool
+        If False, only the final tick is kept in the arrays (for benchmarks).
+    progress : callable, optional
+        Called with the number of ticks done, every 256 ticks.
+
+    Returns
+    -------
+    SimResult
+    """
+    observers = dict(observers or {})
+    if feedback is not None and feedback not in observers:
+        raise KeyError(f"feedback observer {feedback!r} not among {list(observers)}")
+    n_runs = faults.n_runs
+    n = plant.n_joints
+    p = plant.params
+    t = np.arange(n_steps) * dt
+    ref_all = trajectory.evaluate(t)
+    pos_noise = NoiseStream(seed, n_runs, n, position_std, stream=0)
+    tq_noise = NoiseStream(seed, n_runs, n, torque_std, stream=1)
+
+    q = np.tile(ref_all.q[0], (n_runs, 1))
+    qd = np.tile(ref_all.qd[0], (n_runs, 1))
+    q_next = np.empty_like(q)
+    qd_next = np.empty_like(qd)
+    y = np.empty_like(q)
+    scratch = plant_scratch(n_runs, n)
+    actuator = np.ascontiguousarray(faults.actuator, dtype=float)
+    sensor = np.ascontiguousarray(faults.sensor, dtype=float)
+    onset = np.ascontiguousarray(faults.onset, dtype=float)
+
+    T = n_steps if record else 1
+    rec = {k: np.empty((n_runs, T, n)) for k in ("q", "qd", "y", "tau", "tau_meas")}
+    obs_rec = {name: [np.empty((n_runs, T, n)) for _ in ObserverOutput._fields]
+               for name in observers}
+
+    def ref_at(k: int) -> Reference:
+        return Reference(ref_all.q[k], ref_all.qd[k], ref_all.qdd[k])
+
+    measure_batch(q, sensor, onset, 0.0, pos_noise.next(), y)
+    ctl_state = controller.init(y, ref_at(0), dt)
+    obs_state = {name: o.init(y.copy(), dt) for name, o in observers.items()}
+    first = True
+    for k in range(n_steps):
+        tk = t[k]
+        if not first:
+            measure_batch(q, sensor, onset, tk, pos_noise.next(), y)
+        first = False
+        outs = {name: o.output(obs_state[name], y) for name, o in observers.items()}
+        ctl_state, tau = controller.step(ctl_state, y, ref_at(k), outs.get(feedback), dt)
+        tau_meas = tau + tq_noise.next()
+        for name, o in observers.items():
+            obs_state[name] = o.step(obs_state[name], y, tau_meas, dt)
+        j = k if record else 0
+        rec["q"][:, j] = q
+        rec["qd"][:, j] = qd
+        rec["y"][:, j] = y
+        rec["tau"][:, j] = tau
+        rec["tau_meas"][:, j] = tau_meas
+        for name, out in outs.items():
+            for arr, val in zip(obs_rec[name], out):
+                arr[:, j] = val
+        plant_step_batch(p, q, qd, np.ascontiguousarray(tau), actuator, onset, tk, dt,
+                         substeps, q_next, qd_next, scratch)
+        q, q_next = q_next, q
+        qd, qd_next = qd_next, qd
+        if progress is not None and (k + 1) % 256 == 0:
+            progress(k + 1)
+    fault_class, fault_joint = faults.labels(t if record else t[-1:])
+    return SimResult(t if record else t[-1:], rec["q"], rec["qd"], rec["y"], rec["tau"],
+                     rec["tau_meas"], ref_all.q if record else ref_all.q[-1:],
+                     fault_class, fault_joint,
+                     {name: ObserverOutput(*arrs) for name, arrs in obs_rec.items()})
+
+
+def run_observer(observer: Observer, y: np.ndarray, tau: np.ndarray, dt: float) -> ObserverOutput:
+    """Run an observer offline over recorded series.
+
+    Parameters
+    ----------
+    observer : Observer
+    y : ndarray of shape (n_runs, n_steps, n_joints)
+        Measured position, rad.
+    tau : ndarray of shape (n_runs, n_steps, n_joints)
+        Torque the observer reads, N*m.
+    dt : float
+        Sample period, s.
+
+    Returns
+    -------
+    ObserverOutput
+        Arrays of shape (n_runs, n_steps, n_joints); entry ``k`` is the output at tick
+        ``k``, formed before the step with ``tau[:, k]``, as in the closed loop.
+    """
+    run = getattr(observer, "run", None)
+    if run is not None:  # a compiled time loop, equal to the generic one (tested)
+        return run(np.ascontiguousarray(y, dtype=float), np.ascontiguousarray(tau, dtype=float), dt)
+    n_runs, n_steps, n = y.shape
+    out = [np.empty((n_runs, n_steps, n)) for _ in ObserverOutput._fields]
+    state = observer.init(np.ascontiguousarray(y[:, 0]), dt)
+    for k in range(n_steps):
+        yk = np.ascontiguousarray(y[:, k])
+        o = observer.output(state, yk)
+        for arr, val in zip(out, o):
+            arr[:, k] = val
+        state = observer.step(state, yk, np.ascontiguousarray(tau[:, k]), dt)
+    return ObserverOutput(*out)

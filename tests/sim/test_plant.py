@@ -1,0 +1,129 @@
+"""Plant integration, measurement noise and the closed loop's reproducibility."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from robofdc.control import ComputedTorquePID
+from robofdc.faults import FaultBatch, FaultSpec
+from robofdc.robots import puma560
+from robofdc.scenario import Scenario
+from robofdc.sim import simulate
+from robofdc.sim.plant import NoiseStream, plant_scratch, plant_step_batch
+from robofdc.trajectory import SinusoidTrajectory
+
+
+@pytest.fixture(scope="module")
+def plant():
+    return puma560()
+
+
+def _held_torque_run(model, substeps, n=200, dt=1e-3):
+    rng = np.random.default_rng(1)
+    q0 = np.deg2rad([10, 40, -170, 20, 30, 10.0])
+    qd0 = rng.uniform(-0.5, 0.5, 6)
+    taus = model.gravity(q0)[None, :] + rng.uniform(-2, 2, (n, 6))
+    q, qd = q0[None].copy(), qd0[None].copy()
+    qn, qdn = np.empty_like(q), np.empty_like(qd)
+    zero = np.zeros((1, 6))
+    for k in range(n):
+        plant_step_batch(model.params, q, qd, taus[k][None], zero, np.zeros(1), 0.0, dt,
+                         substeps, qn, qdn, plant_scratch(1, 6))
+        q, qn, qd, qdn = qn, q, qdn, qd
+    return q0, qd0, taus, q[0], qd[0]
+
+
+def test_rk4_matches_dop853_under_held_torque():
+    """Smooth plant (no Coulomb friction): one RK4 step per 1 ms vs DOP853 at rtol 1e-12."""
+    model = puma560(friction=False)
+    q0, qd0, taus, q, qd = _held_torque_run(model, substeps=1)
+    x = np.concatenate([q0, qd0])
+    for tau in taus:
+        sol = solve_ivp(lambda t, s: np.concatenate([s[6:], model.forward_dynamics(s[:6], s[6:], tau)]),
+                        (0, 1e-3), x, method="DOP853", rtol=1e-12, atol=1e-12)
+        x = sol.y[:, -1]
+    # RK4's global error here is far below the 1.7e-5 rad measurement noise.
+    assert np.max(np.abs(q - x[:6])) < 1e-9
+    assert np.max(np.abs(qd - x[6:])) < 1e-7
+
+
+def test_stick_phase_error_is_bounded_and_first_order(plant):
+    """Coulomb friction in closed loop: 1 and 4 RK4 steps per period vs 32.
+
+    The error lives in the stick phases at velocity reversals (see robofdc.sim.plant);
+    it must stay small against the 0.015 deg (2.6e-4 rad) sensor fault and shrink
+    with the step.
+    """
+    s = Scenario()
+    nominal = s.model.apply(plant)
+    faults = FaultBatch.from_specs([FaultSpec("none")])
+    q = {}
+    for sub in (1, 4, 32):
+        q[sub] = simulate(plant, ComputedTorquePID(nominal), s.trajectory, faults, dt=1e-3,
+                          n_steps=1500, seed=0, position_std=np.zeros(6), torque_std=np.zeros(6),
+                          substeps=sub).q
+    e1 = np.abs(q[1] - q[32]).max()
+    e4 = np.abs(q[4] - q[32]).max()
+    assert e1 < 2e-4
+    assert e4 < 0.5 * e1
+
+
+def test_noise_is_chunk_and_batch_invariant():
+    std = np.arange(1, 7) * 0.1
+    a = NoiseStream(5, 3, 6, std, chunk=7)
+    b = NoiseStream(5, 5, 6, std, chunk=1024)
+    xa = np.stack([a.next().copy() for _ in range(20)], axis=1)
+    xb = np.stack([b.next().copy() for _ in range(20)], axis=1)
+    np.testing.assert_array_equal(xa, xb[:3])
+    assert not np.array_equal(xb[0], xb[1])
+
+
+def _run(plant, specs, seed=0, n_steps=600, pos_std=1e-5, tq_std=0.01):
+    s = Scenario()
+    nominal = s.model.apply(plant)
+    return simulate(plant, ComputedTorquePID(nominal), SinusoidTrajectory(),
+                    FaultBatch.from_specs(specs), dt=1e-3, n_steps=n_steps, seed=seed,
+                    position_std=np.full(6, pos_std), torque_std=np.full(6, tq_std))
+
+
+def test_same_seed_same_bits_and_batch_independence(plant):
+    specs = [FaultSpec("none"), FaultSpec("actuator", joint=2, onset_s=0.2),
+             FaultSpec("sensor", joint=3, onset_s=0.3)]
+    a = _run(plant, specs, seed=3)
+    b = _run(plant, specs, seed=3)
+    for x, y in zip(a[:9], b[:9]):
+        np.testing.assert_array_equal(x, y)
+    # Run r draws noise stream r: the first two runs do not depend on a third.
+    two = _run(plant, specs[:2], seed=3)
+    np.testing.assert_array_equal(two.q, a.q[:2])
+    np.testing.assert_array_equal(two.y, a.y[:2])
+    c = _run(plant, specs, seed=4)
+    assert not np.array_equal(a.y, c.y)
+
+
+def test_closed_loop_tracks_and_faults_act(plant):
+    res = _run(plant, [FaultSpec("none"), FaultSpec("actuator", joint=1, actuator_Nm=5.0, onset_s=0.2),
+                       FaultSpec("sensor", joint=2, sensor_deg=0.5, onset_s=0.2)],
+               n_steps=800, tq_std=0.0)
+    err = np.abs(res.q[0] - res.q_ref)
+    assert err.max() < np.deg2rad(1.0)  # baseline PID tracks within a degree despite friction
+    # Sensor fault: measurement minus truth is the offset plus noise after the onset.
+    off = res.y[2, 400:, 1] - res.q[2, 400:, 1]
+    assert abs(off.mean() - np.deg2rad(0.5)) < 1e-5
+    # The closed loop tracks the biased measurement: the truth moves by about -offset.
+    assert abs((res.q[2, 700:, 1] - res.q[0, 700:, 1]).mean() + np.deg2rad(0.5)) < np.deg2rad(0.1)
+    # Actuator fault: the controller's torque compensates it (about -5 N*m on joint 1).
+    dtau = (res.tau[1, 600:, 0] - res.tau[0, 600:, 0]).mean()
+    assert -6.0 < dtau < -4.0
+    assert res.fault_class[1, 199] == 0 and res.fault_class[1, 200] == 1
+
+
+def test_no_nan_over_random_scenarios(plant):
+    rng = np.random.default_rng(11)
+    kinds = ["none", "actuator", "sensor", "actuator-sensor"]
+    specs = [FaultSpec(kinds[rng.integers(4)], joint=int(rng.integers(1, 7)),
+                       actuator_Nm=float(rng.uniform(-2, 2)), sensor_deg=float(rng.uniform(-0.15, 0.15)),
+                       onset_s=float(rng.uniform(0, 0.5))) for _ in range(24)]
+    res = _run(plant, specs, n_steps=600, pos_std=np.deg2rad(0.01), tq_std=0.1)
+    for arr in res[:6]:
+        assert np.all(np.isfinite(arr))
