@@ -1,0 +1,313 @@
+"""The three-layer torque network of the NHVSO / ANHVSO (paper Eq. 13-15).
+
+One hidden layer with the bipolar sigmoid ``g(x) = 2 / (1 + exp(-x)) - 1 = tanh(x/2)``
+(Eq. 13, whose printed ``exp(x)`` lost its minus; ``g' = (1 - g^2) / 2``, Eq. 14) and a
+linear output per joint (Eq. 15). It supplies the model torque the nominal model gets
+wrong (friction is not in the nominal model; link masses and inertias are 5 % off)::
+
+    tau_nn(q, qd) ~ M_nom(q) qdd + C_nom(q, qd) qd + g_nom(q) - friction_nom(qd) - tau
+
+so that ``M_nom qdd + C_nom qd + g_nom - friction_nom = tau + tau_nn`` holds on
+fault-free data. It is trained offline by backpropagation (scikit-learn's
+``MLPRegressor(activation="tanh")``, whose hidden unit ``tanh(a)`` is ``g(2a)``: the
+exported first-layer weights are doubled) on fault-free runs only, so that it cannot
+learn a fault away, and is frozen afterwards.
+
+Inputs (``n_in = 18``): joint position (6), velocity (6) and the smooth sign feature
+``tanh(qd / v_sign)`` (6), because Coulomb friction is discontinuous in velocity and a
+smooth network of modest size cannot otherwise represent the step. The target is
+computed from measured signals only: ``q, qd, qdd`` from a non-causal
+Savitzky-Golay smoothing of the measured position ``y`` (offline), the torque the
+observers read.
+
+Weights are saved as ``.npz`` with ``allow_pickle=False``; nothing is pickled.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numba as nb
+import numpy as np
+
+from robofdc import dynamics as dyn
+from robofdc.errors import ConfigError, bad
+
+__all__ = ["TorqueNetwork", "train_torque_network", "bipolar_sigmoid", "network_features",
+           "smooth_derivatives"]
+
+
+def bipolar_sigmoid(x: np.ndarray) -> np.ndarray:
+    """Eq. 13: ``g(x) = 2 / (1 + exp(-x)) - 1`` (computed as ``tanh(x/2)``)."""
+    return np.tanh(0.5 * np.asarray(x, dtype=float))
+
+
+@dataclass(frozen=True, eq=False)
+class TorqueNetwork:
+    """Weights of the torque network (Eq. 15), evaluated by :func:`network_torque`.
+
+    Attributes
+    ----------
+    x_mean, x_scale : ndarray of shape (n_in,)
+        Input standardisation: ``u = (x - x_mean) / x_scale``.
+    w1 : ndarray of shape (n_hidden, n_in)
+        First-layer weights ``omega^1`` (on the standardised input).
+    b1 : ndarray of shape (n_hidden,)
+        First-layer biases ``b^1``.
+    w2 : ndarray of shape (n_joints, n_hidden)
+        Second-layer weights ``omega^2``.
+    b2 : ndarray of shape (n_joints,)
+        Output biases ``b^2``.
+    y_mean, y_scale : ndarray of shape (n_joints,)
+        Output de-standardisation: ``tau_nn = y_mean + y_scale * (w2 g(w1 u + b1) + b2)``, N*m.
+    v_sign : ndarray of shape (1,)
+        Velocity scale of the sign feature ``tanh(qd / v_sign)``, rad/s.
+    x_lo, x_hi : ndarray of shape (2 n_joints,)
+        Range of ``(q, qd)`` seen in training; inputs are clipped to it, so the network
+        never extrapolates (its output stays in the trained range when an observer's
+        estimate is off, e.g. during its start-up transient).
+    """
+
+    x_mean: np.ndarray
+    x_scale: np.ndarray
+    w1: np.ndarray
+    b1: np.ndarray
+    w2: np.ndarray
+    b2: np.ndarray
+    y_mean: np.ndarray
+    y_scale: np.ndarray
+    v_sign: np.ndarray
+    x_lo: np.ndarray
+    x_hi: np.ndarray
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            a = np.ascontiguousarray(getattr(self, f.name), dtype=np.float64)
+            if not np.all(np.isfinite(a)):
+                raise bad(f"network.{f.name}", "finite numbers", "non-finite values")
+            object.__setattr__(self, f.name, a)
+        m, n_in = self.w1.shape
+        n = self.w2.shape[0]
+        ok = (self.x_mean.shape == (n_in,) and self.x_scale.shape == (n_in,)
+              and self.b1.shape == (m,) and self.w2.shape == (n, m) and self.b2.shape == (n,)
+              and self.y_mean.shape == (n,) and self.y_scale.shape == (n,)
+              and self.v_sign.shape == (1,) and n_in == 3 * n
+              and self.x_lo.shape == (2 * n,) and self.x_hi.shape == (2 * n,))
+        if not ok:
+            raise bad("network", "consistent weight shapes (n_in = 3 n_joints)",
+                      {f.name: getattr(self, f.name).shape for f in fields(self)})
+        if np.any(self.x_scale <= 0) or np.any(self.y_scale <= 0) or self.v_sign[0] <= 0:
+            raise bad("network", "positive scales", "a scale <= 0")
+        if np.any(self.x_lo > self.x_hi):
+            raise bad("network.x_lo", "x_lo <= x_hi", "x_lo > x_hi")
+
+    @property
+    def n_hidden(self) -> int:
+        return int(self.w1.shape[0])
+
+    @property
+    def n_joints(self) -> int:
+        return int(self.w2.shape[0])
+
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """The weight arrays in the order :func:`network_torque` takes them."""
+        return tuple(getattr(self, f.name) for f in fields(self))
+
+    def __call__(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """``tau_nn`` of shape (..., n_joints), N*m, for ``q`` (rad), ``qd`` (rad/s) (..., n_joints)."""
+        n = self.n_joints
+        q = np.clip(np.asarray(q, float), self.x_lo[:n], self.x_hi[:n])
+        qd = np.clip(np.asarray(qd, float), self.x_lo[n:], self.x_hi[n:])
+        x = network_features(q, qd, float(self.v_sign[0]))
+        u = (x - self.x_mean) / self.x_scale
+        h = bipolar_sigmoid(u @ self.w1.T + self.b1)
+        return self.y_mean + self.y_scale * (h @ self.w2.T + self.b2)
+
+    def save(self, path: str | Path) -> None:
+        """Write the weights to ``path`` (``.npz``, no pickle)."""
+        np.savez(path, **{f.name: getattr(self, f.name) for f in fields(self)})
+
+    @classmethod
+    def load(cls, path: str | Path) -> "TorqueNetwork":
+        """Read weights written by :meth:`save` (``allow_pickle=False``)."""
+        with np.load(path, allow_pickle=False) as data:
+            names = [f.name for f in fields(cls)]
+            missing = [n for n in names if n not in data.files]
+            if missing:
+                raise ConfigError(f"{path}: expected arrays {names}, missing {missing}")
+            return cls(**{n: data[n] for n in names})
+
+    @classmethod
+    def zeros(cls, n_joints: int = 6, n_hidden: int = 1) -> "TorqueNetwork":
+        """A network whose output is zero (a placeholder for observers without one)."""
+        n_in = 3 * n_joints
+        return cls(np.zeros(n_in), np.ones(n_in), np.zeros((n_hidden, n_in)), np.zeros(n_hidden),
+                   np.zeros((n_joints, n_hidden)), np.zeros(n_joints), np.zeros(n_joints),
+                   np.ones(n_joints), np.ones(1), -np.ones(2 * n_joints), np.ones(2 * n_joints))
+
+
+def network_features(q: np.ndarray, qd: np.ndarray, v_sign: float) -> np.ndarray:
+    """Network input ``[q, qd, tanh(qd / v_sign)]`` of shape (..., 3 n_joints)."""
+    return np.concatenate([q, qd, np.tanh(qd / v_sign)], axis=-1)
+
+
+@nb.njit(cache=True, nogil=True)
+def network_torque(x_mean, x_scale, w1, b1, w2, b2, y_mean, y_scale, v_sign, x_lo, x_hi,
+                   q, qd, out):
+    """Eq. 15 for one robot (numba): ``out`` (n,) <- ``tau_nn(q, qd)``, N*m."""
+    n = q.shape[0]
+    m = w1.shape[0]
+    u = np.empty(3 * n)
+    vs = v_sign[0]
+    for i in range(n):
+        qi = min(max(q[i], x_lo[i]), x_hi[i])
+        vi = min(max(qd[i], x_lo[n + i]), x_hi[n + i])
+        u[i] = (qi - x_mean[i]) / x_scale[i]
+        u[n + i] = (vi - x_mean[n + i]) / x_scale[n + i]
+        u[2 * n + i] = (np.tanh(vi / vs) - x_mean[2 * n + i]) / x_scale[2 * n + i]
+    for k in range(n):
+        out[k] = b2[k]
+    for j in range(m):
+        a = b1[j]
+        for i in range(3 * n):
+            a += w1[j, i] * u[i]
+        h = np.tanh(0.5 * a)  # = 2/(1+exp(-a)) - 1, Eq. 13
+        for k in range(n):
+            out[k] += w2[k, j] * h
+    for k in range(n):
+        out[k] = y_mean[k] + y_scale[k] * out[k]
+
+
+def smooth_derivatives(y: np.ndarray, dt: float, window_s: float, polyorder: int = 3
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Non-causal Savitzky-Golay smoothing of measured positions (offline only).
+
+    Parameters
+    ----------
+    y : ndarray of shape (n_runs, n_steps, n_joints)
+        Measured position, rad.
+    dt : float
+        Sample period, s.
+    window_s : float
+        Window length, s (rounded to an odd number of samples).
+    polyorder : int
+        Polynomial order.
+
+    Returns
+    -------
+    q, qd, qdd : ndarray of shape (n_runs, n_steps, n_joints)
+        rad, rad/s, rad/s^2.
+    """
+    from scipy.signal import savgol_filter
+
+    win = max(polyorder + 2, int(round(window_s / dt)) | 1)
+    q = savgol_filter(y, win, polyorder, deriv=0, axis=1)
+    qd = savgol_filter(y, win, polyorder, deriv=1, delta=dt, axis=1)
+    qdd = savgol_filter(y, win, polyorder, deriv=2, delta=dt, axis=1)
+    return q, qd, qdd
+
+
+def training_set(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, window_s: float,
+                 v_sign: float, skip_s: float, stride: int) -> tuple[np.ndarray, np.ndarray]:
+    """Inputs (N, 18) and targets (N, 6) for the torque network from fault-free runs."""
+    q, qd, qdd = smooth_derivatives(y, dt, window_s)
+    n_runs, n_steps, n = y.shape
+    edge = max(int(round(skip_s / dt)), int(round(window_s / dt)))
+    sl = slice(edge, n_steps - int(round(window_s / dt)) // 2 - 1, stride)
+    qs, vs, as_, ts = (np.ascontiguousarray(a[:, sl].reshape(-1, n)) for a in (q, qd, qdd, tau))
+    if qs.shape[0] < 10:
+        raise bad("y", "runs long enough to train the network (>= 10 samples kept)", y.shape)
+    idt = np.empty_like(qs)
+    dyn.inverse_dynamics_batch(nominal.params, qs, vs, as_, idt)
+    target = idt - ts
+    return network_features(qs, vs, v_sign), target
+
+
+def train_torque_network(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, hidden: int = 32,
+                         seed: int = 0, window_s: float = 0.05, v_sign: float = 0.01,
+                         skip_s: float = 0.3, stride: int = 4, max_iter: int = 400,
+                         solver: str = "lbfgs", alpha: float = 1e-4, augment: int = 2,
+                         jitter_q: float = 1e-3, jitter_qd: float = 0.02) -> TorqueNetwork:
+    """Train the torque network (Eq. 13-15) by backpropagation on fault-free runs.
+
+    Parameters
+    ----------
+    nominal : RobotModel
+        The nominal model the observers use (its inverse dynamics gives the target).
+    y, tau : ndarray of shape (n_runs, n_steps, n_joints)
+        Measured position (rad) and the torque the observers read (N*m) of **fault-free**
+        closed-loop runs (e.g. ``run_scenario`` with fault kind ``"none"``).
+    dt : float
+        Sample period, s.
+    hidden : int
+        Hidden neurons ``m`` (Eq. 15).
+    seed : int
+        Seed of the weight initialisation.
+    window_s : float
+        Savitzky-Golay window for the offline (non-causal) derivatives, s.
+    v_sign : float
+        Velocity scale of the sign feature, rad/s.
+    skip_s : float
+        Initial transient excluded from training, s.
+    stride : int
+        Sub-sampling of the training samples (neighbouring samples are nearly equal).
+    max_iter : int
+        Optimiser iterations.
+    solver : str
+        scikit-learn solver (``"lbfgs"`` or ``"adam"``).
+    alpha : float
+        L2 penalty.
+    augment : int
+        Copies of each sample with jittered inputs added to the training set (0: none).
+        The network is evaluated at the observers' *estimates*, off the one-dimensional
+        manifold the training trajectory traces in input space; jitter of the size of
+        the estimation error during transients keeps its slope there bounded, which
+        the observer loop needs for stability (without it some seeds diverge).
+    jitter_q, jitter_qd : float
+        Standard deviations of the input jitter, rad and rad/s.
+
+    Returns
+    -------
+    TorqueNetwork
+    """
+    from sklearn.neural_network import MLPRegressor
+
+    y = np.asarray(y, dtype=float)
+    tau = np.asarray(tau, dtype=float)
+    if y.ndim != 3 or y.shape != tau.shape:
+        raise bad("y, tau", "arrays of equal shape (n_runs, n_steps, n_joints)",
+                  (y.shape, tau.shape))
+    if not (np.all(np.isfinite(y)) and np.all(np.isfinite(tau))):
+        raise bad("y, tau", "finite values", "NaN or inf")
+    x, t = training_set(nominal, y, tau, dt, window_s=window_s, v_sign=v_sign, skip_s=skip_s,
+                        stride=stride)
+    n = y.shape[2]
+    if augment > 0:
+        rng = np.random.default_rng(seed)
+        xs, ts = [x], [t]
+        for _ in range(augment):
+            qj = x[:, :n] + rng.normal(scale=jitter_q, size=x[:, :n].shape)
+            vj = x[:, n:2 * n] + rng.normal(scale=jitter_qd, size=x[:, :n].shape)
+            xs.append(network_features(qj, vj, v_sign))
+            ts.append(t)
+        x = np.concatenate(xs)
+        t = np.concatenate(ts)
+    x_mean = x.mean(axis=0)
+    x_scale = x.std(axis=0)
+    x_scale[x_scale < 1e-9] = 1.0
+    y_mean = t.mean(axis=0)
+    y_scale = t.std(axis=0)
+    y_scale[y_scale < 1e-9] = 1.0
+    mlp = MLPRegressor(hidden_layer_sizes=(hidden,), activation="tanh", solver=solver,
+                       alpha=alpha, max_iter=max_iter, random_state=seed, tol=1e-7)
+    import warnings
+    from sklearn.exceptions import ConvergenceWarning
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        mlp.fit((x - x_mean) / x_scale, (t - y_mean) / y_scale)
+    a1, a2 = mlp.coefs_
+    c1, c2 = mlp.intercepts_
+    # tanh(a) = g(2 a): the bipolar sigmoid of Eq. 13 on doubled pre-activations
+    return TorqueNetwork(x_mean, x_scale, 2.0 * a1.T, 2.0 * c1, a2.T, c2, y_mean, y_scale,
+                         np.array([v_sign]), x[:, :2 * n].min(axis=0), x[:, :2 * n].max(axis=0))
