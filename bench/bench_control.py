@@ -1,0 +1,71 @@
+"""Control-step latency: one ANHVSO step plus one controller step for a single robot.
+
+``RealTimeLoop.step`` (one compiled call: ANHVSO output, AMFBVSC law, ANHVSO step) is
+what a user puts in a 1 kHz loop; its median latency must stay under 50 us (goal
+20 us). For comparison, the same tick through the generic batch protocol
+(``observer.output`` + ``controller.step`` + ``observer.step`` on (1, n) arrays, as
+:func:`robofdc.sim.simulate` does it) and the controller kernel alone.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+
+def _median_us(fn, n: int) -> tuple[float, float]:
+    ts = np.empty(n)
+    for k in range(n):
+        t0 = time.perf_counter_ns()
+        fn()
+        ts[k] = time.perf_counter_ns() - t0
+    return float(np.median(ts) / 1e3), float(np.percentile(ts, 99) / 1e3)
+
+
+def run(report: dict, quick: bool = False) -> dict:
+    from robofdc.control.bvsc import RealTimeLoop
+    from robofdc.control.registry import make_controller
+    from robofdc.experiments.simulate import build_models
+    from robofdc.observers import observer_bank
+    from robofdc.scenario import Scenario
+    from robofdc.trajectory import Reference
+
+    n = 5_000 if quick else 50_000
+    s = Scenario()
+    _, nominal = build_models(s)
+    obs = observer_bank(nominal)["ANHVSO"]
+    ref = s.trajectory.evaluate(np.array([0.5]))
+    q, qd, qdd = (np.ascontiguousarray(a[0]) for a in ref)
+    y = q + 1e-4
+    dt = 1e-3
+    for name in ("AMFBVSC", "BVSC"):
+        ctl = make_controller(name, nominal)
+        loop = RealTimeLoop(ctl, obs, dt, y, qd)
+        for _ in range(200):  # compile and warm up
+            loop.step(y, q, qd, qdd)
+        med, p99 = _median_us(lambda: loop.step(y, q, qd, qdd), n)
+        key = "control_step_latency_us" if name == "AMFBVSC" else f"control_step_latency_{name}_us"
+        report[key] = med
+        report[key.replace("_us", "_p99_us")] = p99
+        print(f"  ANHVSO + {name:<8} RealTimeLoop.step      median {med:7.1f} us  p99 {p99:7.1f} us")
+
+    ctl = make_controller("AMFBVSC", nominal)
+    y2 = y[None].copy()
+    r1 = Reference(q, qd, qdd)
+    cs = ctl.init(y2, r1, dt)
+    os_ = obs.init(y2, dt)
+
+    def generic():
+        out = obs.output(os_, y2)
+        ctl.step(cs, y2, r1, out, dt)
+        obs.step(os_, y2, y2, dt)
+
+    for _ in range(50):
+        generic()
+    med, p99 = _median_us(generic, n // 10)
+    report["control_step_latency_generic_protocol_us"] = med
+    print(f"  ANHVSO + AMFBVSC  batch protocol (1 run)  median {med:7.1f} us  p99 {p99:7.1f} us")
+    report["control_step_latency_goal_us"] = 20.0
+    report["control_step_latency_limit_us"] = 50.0
+    return report

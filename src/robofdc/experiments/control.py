@@ -1,0 +1,308 @@
+"""Fault-tolerant control experiment (paper Sec. 4.3, Figs. 8-11).
+
+Each controller runs the four conditions -- normal, actuator, sensor and
+actuator-sensor fault (paper magnitudes by default, Eq. 59-61) -- as **one batch**
+with the same reference, seed and noise, with the ANHVSO in the loop as the feedback
+observer. Metrics per controller, condition and joint (all on the **true** joint
+position, so that a sensor fault is judged by where the arm is, not by what the
+sensor says):
+
+``rms_tracking_error_rad``
+    RMS of ``q - q_ref`` over the evaluation window ``[transient_s, end]``.
+``max_position_difference_rad``, ``rms_position_difference_rad``
+    max / RMS of ``|q_faulty - q_normal|`` (the quantity of Figs. 9-11) over
+    ``[max(onset, transient_s), end]``, against a normal run with the *same* noise
+    realisation, so the difference is caused by the fault alone; zero for the normal
+    run.
+``control_effort_Nm``
+    RMS of the commanded torque over the evaluation window.
+``chattering_index``
+    Fraction of the torque's variance (mean removed) above ``chatter_cutoff_hz``
+    (default 50 Hz, well above the reference's 0.2-0.45 Hz and the loop bandwidth of
+    about 3 Hz), from the periodogram over the evaluation window: 0 for a smooth
+    torque, near 1 for one dominated by switching.
+
+The first ``transient_s`` (default 0.5 s) are the closed loop's start-up transient
+(integral states and filters settling), excluded from every metric.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from robofdc.control.gains import ControlSettings
+from robofdc.control.registry import CONTROLLERS, make_controller, parse_controllers
+from robofdc.errors import bad
+from robofdc.faults import FaultBatch
+from robofdc.io import atomic_outputs
+from robofdc.scenario import Scenario
+from robofdc.sim import simulate
+
+#: Configuration sections this experiment adds (``[control]``).
+CONFIG_SECTIONS = {"control": ControlSettings}
+
+#: Faulty conditions, in the paper's order (Eq. 59-61).
+FAULTS: tuple[str, ...] = ("actuator", "sensor", "actuator-sensor")
+#: One colour per controller, used in every figure.
+COLOURS = {"VSC": "tab:gray", "BVSC": "tab:blue", "FBVSC": "tab:orange",
+           "MFBVSC": "tab:purple", "AMFBVSC": "tab:green"}
+#: The controllers of Figs. 8-11.
+FIGURE_CONTROLLERS = ("AMFBVSC", "FBVSC", "BVSC")
+
+
+def parse_faults(value: str | Sequence[str], what: str = "--fault") -> tuple[str, ...]:
+    """``"all"`` or one fault kind (or a sequence of them) -> the faulty conditions."""
+    items = [value] if isinstance(value, str) else list(value)
+    if items == ["all"]:
+        return FAULTS
+    if not items or any(v not in FAULTS for v in items) or len(set(items)) != len(items):
+        raise bad(what, f"'all' or one of {list(FAULTS)}", value)
+    return tuple(items)
+
+
+def chattering_index(tau: np.ndarray, dt: float, cutoff_hz: float) -> np.ndarray:
+    """Share of the torque variance above ``cutoff_hz``.
+
+    Parameters
+    ----------
+    tau : ndarray of shape (n_steps, n_joints)
+        Torque, N*m.
+    dt : float
+        Sample period, s.
+    cutoff_hz : float
+        Cut-off, Hz.
+
+    Returns
+    -------
+    ndarray of shape (n_joints,)
+        In [0, 1]; 0 for a constant torque.
+    """
+    x = tau - tau.mean(axis=0)
+    p = np.abs(np.fft.rfft(x, axis=0)) ** 2
+    f = np.fft.rfftfreq(x.shape[0], dt)
+    total = p[1:].sum(axis=0)
+    high = p[f > cutoff_hz].sum(axis=0)
+    return np.where(total > 0, high / np.where(total > 0, total, 1.0), 0.0)
+
+
+def run_control_experiment(scenario: Scenario, settings: ControlSettings | None = None, *,
+                           controllers: Sequence[str] = tuple(CONTROLLERS),
+                           faults: Sequence[str] = FAULTS, duration: float | None = None,
+                           seed: int | None = None, out_dir: str | Path | None = None,
+                           progress: Callable[[str, int], None] | None = None,
+                           network=None, observer_gains=None, transient_s: float = 0.5,
+                           chatter_cutoff_hz: float = 50.0, keep_runs: bool = False) -> dict:
+    """Run every controller under normal and faulty conditions and measure them.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Reference, noise, model mismatch, fault joint / magnitudes / onset
+        (``scenario.fault``; its ``kind`` is replaced by each condition).
+    settings : ControlSettings, optional
+        Controller gains (the ``[control]`` section).
+    controllers : sequence of str
+        Subset of ``VSC, BVSC, FBVSC, MFBVSC, AMFBVSC``.
+    faults : sequence of str
+        Faulty conditions among :data:`FAULTS`; the normal run is always added.
+    duration : float, optional
+        Simulated time per run, s (default ``scenario.simulation.duration_s``).
+    seed : int, optional
+        Noise seed (default ``scenario.simulation.seed``); the same for every run.
+    out_dir : path, optional
+        If given, writes ``control_metrics.json`` and the figures there, atomically.
+    progress : callable, optional
+        ``progress(controller, ticks_done)``.
+    network : TorqueNetwork, optional
+        Trained torque network of the ANHVSO; without one the ANHVSO runs on the
+        nominal model alone.
+    observer_gains : ObserverGains, optional
+        ANHVSO gains.
+    transient_s : float
+        Start-up transient excluded from the metrics, s.
+    chatter_cutoff_hz : float
+        Cut-off of :func:`chattering_index`, Hz.
+    keep_runs : bool
+        Also return the simulated runs under ``"runs"``: controller -> ``(faulty,
+        normal)``, two SimResults whose run ``i`` has the same noise.
+
+    Returns
+    -------
+    dict
+        ``{"metrics": controller -> condition -> metric -> list per joint (or scalar),
+        "meta": {...}}`` (plus ``"runs"``).
+    """
+    from robofdc.experiments.simulate import build_models
+    from robofdc.observers import observer_bank
+
+    settings = settings or ControlSettings()
+    controllers = parse_controllers(list(controllers), "controllers")
+    faults = parse_faults(list(faults), "faults")
+    sim = scenario.simulation
+    if duration is not None:
+        sim = dataclasses.replace(sim, duration_s=duration)
+    if seed is not None:
+        sim = dataclasses.replace(sim, seed=seed)
+    onset = scenario.fault.onset_s
+    if not 0.0 <= transient_s < sim.duration_s:
+        raise bad("transient_s", f"a number in [0, duration = {sim.duration_s:g})", transient_s)
+    if not transient_s <= onset < sim.duration_s - 0.1:
+        raise bad("fault.onset_s", f"a time in [transient {transient_s:g} s, duration - 0.1 s = "
+                  f"{sim.duration_s - 0.1:g} s]", onset)
+    plant, nominal = build_models(scenario)
+    scenario.trajectory.check_limits(plant.q_min, plant.q_max)
+    conditions = ("normal",) + tuple(faults)
+    specs = [dataclasses.replace(scenario.fault, kind="none" if c == "normal" else c)
+             for c in conditions]
+    batch = FaultBatch.from_specs(specs, plant.n_joints)
+    # the simulator gives run r of a batch its own noise stream (spawn key r); the
+    # normal reference of faulty run r is therefore run r of an all-normal batch, so that
+    # faulty and normal runs differ by the fault alone (their noise is identical)
+    normal_batch = FaultBatch.from_specs([specs[0]] * len(specs), plant.n_joints)
+    observer = observer_bank(nominal, network, observer_gains)["ANHVSO"]
+    dt, n_steps = sim.dt, sim.n_steps
+    metrics: dict = {}
+    runs: dict = {}
+    for name in controllers:
+        ctl = make_controller(name, nominal, settings)
+        kw = dict(dt=dt, n_steps=n_steps, seed=sim.seed,
+                  position_std=scenario.noise.position_std,
+                  torque_std=scenario.noise.torque_std, observers={"ANHVSO": observer},
+                  feedback="ANHVSO")
+        cb = (lambda k, _n=name: progress(_n, k // 2)) if progress is not None else None
+        res = simulate(plant, ctl, scenario.trajectory, batch, progress=cb, **kw)
+        cb = (lambda k, _n=name: progress(_n, (n_steps + k) // 2)) if progress is not None else None
+        ref = simulate(plant, ctl, scenario.trajectory, normal_batch, progress=cb, **kw)
+        metrics[name] = _metrics(res, ref, conditions, dt, transient_s, onset,
+                                 chatter_cutoff_hz, scenario.fault.joint)
+        runs[name] = (res, ref)
+    meta = {"conditions": list(conditions), "fault_joints": list(scenario.fault.joint),
+            "onset_s": onset, "duration_s": sim.duration_s, "rate_hz": sim.rate_hz,
+            "seed": sim.seed, "evaluation_window_s": [transient_s, sim.duration_s],
+            "difference_window_s": [max(onset, transient_s), sim.duration_s],
+            "chatter_cutoff_hz": chatter_cutoff_hz,
+            "observer": "ANHVSO" + ("" if network is not None else " (no torque network)"),
+            "actuator_Nm": scenario.fault.actuator_Nm, "sensor_deg": scenario.fault.sensor_deg}
+    out = {"metrics": metrics, "meta": meta}
+    if out_dir is not None:
+        write_outputs(out, runs, Path(out_dir))
+    if keep_runs:
+        out["runs"] = runs
+    return out
+
+
+def _metrics(res, ref, conditions, dt, transient_s, onset, cutoff, fault_joints) -> dict:
+    t = res.t
+    win = t >= transient_s
+    dwin = t >= max(onset, transient_s)
+    err = res.q - res.q_ref[None]
+    out = {}
+    for i, cond in enumerate(conditions):
+        diff = np.abs(res.q[i, dwin] - ref.q[i, dwin])
+        tau = res.tau[i, win]
+        finite = bool(np.isfinite(res.q[i]).all() and np.isfinite(res.tau[i]).all())
+        m = {
+            "rms_tracking_error_rad": np.sqrt((err[i, win] ** 2).mean(axis=0)),
+            "max_position_difference_rad": diff.max(axis=0),
+            "rms_position_difference_rad": np.sqrt((diff ** 2).mean(axis=0)),
+            "control_effort_Nm": np.sqrt((tau ** 2).mean(axis=0)),
+            "max_abs_torque_Nm": np.abs(tau).max(axis=0),
+            "chattering_index": chattering_index(tau, dt, cutoff),
+        }
+        m = {k: [float(x) for x in v] for k, v in m.items()}
+        j = fault_joints[0] - 1
+        m["fault_joint"] = int(fault_joints[0])
+        m["at_fault_joint"] = {k: v[j] for k, v in m.items() if isinstance(v, list)}
+        m["finite"] = finite
+        out[cond] = m
+    return out
+
+
+def write_outputs(result: dict, runs: dict, out_dir: Path) -> list[Path]:
+    """Write ``control_metrics.json`` and the figures into ``out_dir``, atomically."""
+    meta = result["meta"]
+    paths = []
+    with atomic_outputs() as outs:
+        final = out_dir / "control_metrics.json"
+        doc = dict(result["metrics"])
+        outs.path(final).write_text(json.dumps(doc, indent=2, sort_keys=False))
+        paths.append(final)
+        final = out_dir / "control_run.json"
+        outs.path(final).write_text(json.dumps(meta, indent=2))
+        paths.append(final)
+        shown = [c for c in FIGURE_CONTROLLERS if c in runs] or list(runs)
+        final = out_dir / "fig08_position_tracking.png"
+        plot_tracking(runs, shown, meta, outs.path(final))
+        paths.append(final)
+        conds = meta["conditions"]
+        for number, cond in zip((9, 10, 11), FAULTS):
+            if cond in conds:
+                final = out_dir / f"fig{number:02d}_{cond}_position_difference.png"
+                plot_difference(runs, shown, meta, cond, outs.path(final))
+                paths.append(final)
+    return paths
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def plot_tracking(runs: dict, shown: Sequence[str], meta: dict, path: Path) -> None:
+    """Fig. 8: faulty-joint position and tracking error of each controller per fault."""
+    plt = _plt()
+    conds = [c for c in meta["conditions"] if c != "normal"] or ["normal"]
+    j = meta["fault_joints"][0] - 1
+    fig, axes = plt.subplots(len(conds), 2, figsize=(12, 2.8 * len(conds)), squeeze=False,
+                             sharex=True, constrained_layout=True)
+    for row, cond in enumerate(conds):
+        i = meta["conditions"].index(cond)
+        ax_q, ax_e = axes[row]
+        first = runs[shown[0]][0]
+        ax_q.plot(first.t, np.rad2deg(first.q_ref[:, j]), color="k", lw=1.0, ls=":",
+                  label="reference")
+        for name in shown:
+            r = runs[name][0]
+            ax_q.plot(r.t, np.rad2deg(r.q[i, :, j]), color=COLOURS[name], lw=1.0, label=name)
+            ax_e.plot(r.t, 1e3 * (r.q[i, :, j] - r.q_ref[:, j]), color=COLOURS[name], lw=0.8,
+                      label=name)
+        for ax in (ax_q, ax_e):
+            ax.axvline(meta["onset_s"], color="r", lw=0.8, ls="--")
+        ax_q.set_ylabel(f"q{j + 1} (true) [deg]")
+        ax_e.set_ylabel(f"q{j + 1} - q{j + 1},ref [mrad]")
+        ax_q.set_title(f"{cond} fault on joint {j + 1} (onset {meta['onset_s']:g} s, red)")
+        ax_e.set_title("tracking error")
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    axes[0, 1].legend(loc="upper right", fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle("Fault-tolerant control, PUMA 560 (paper Fig. 8)")
+    fig.savefig(path, dpi=110, format="png")
+    plt.close(fig)
+
+
+def plot_difference(runs: dict, shown: Sequence[str], meta: dict, cond: str, path: Path) -> None:
+    """Figs. 9-11: true-position difference faulty - normal on the faulty joint, mrad."""
+    plt = _plt()
+    i = meta["conditions"].index(cond)
+    j = meta["fault_joints"][0] - 1
+    fig, ax = plt.subplots(figsize=(9, 3.6), constrained_layout=True)
+    for name in shown:
+        r, nrm = runs[name]
+        ax.plot(r.t, 1e3 * (r.q[i, :, j] - nrm.q[i, :, j]), color=COLOURS[name], lw=1.0,
+                label=name)
+    ax.axvline(meta["onset_s"], color="r", lw=0.8, ls="--", label="fault onset")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(f"q{j + 1},faulty - q{j + 1},normal [mrad]")
+    ax.set_title(f"{cond} fault on joint {j + 1}: true-position difference (paper Figs. 9-11)")
+    ax.legend(loc="best", fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.savefig(path, dpi=110, format="png")
+    plt.close(fig)

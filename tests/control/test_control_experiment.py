@@ -1,0 +1,65 @@
+"""The fault-tolerance experiment: metrics, the chattering and fault-effect orderings
+on a short run, atomic outputs."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from robofdc.experiments.control import chattering_index, run_control_experiment
+from robofdc.scenario import Scenario
+
+
+def test_chattering_index_separates_smooth_from_switching():
+    t = np.arange(2000) * 1e-3
+    smooth = np.sin(2 * np.pi * 0.5 * t)[:, None]
+    switching = smooth + 0.5 * np.sign(np.sin(2 * np.pi * 200 * t))[:, None]
+    assert chattering_index(smooth, 1e-3, 50.0)[0] < 1e-3
+    assert chattering_index(switching, 1e-3, 50.0)[0] > 0.1
+    assert chattering_index(np.ones((100, 2)), 1e-3, 50.0).tolist() == [0.0, 0.0]
+
+
+@pytest.fixture(scope="module")
+def result(tmp_path_factory):
+    s = Scenario()
+    s = dataclasses.replace(s, fault=dataclasses.replace(s.fault, onset_s=0.7))
+    out = tmp_path_factory.mktemp("ctl")
+    res = run_control_experiment(s, controllers=["VSC", "BVSC", "AMFBVSC"], duration=1.2,
+                                 seed=1, out_dir=out)
+    return res, out
+
+
+def test_metrics_layout(result):
+    res, out = result
+    m = res["metrics"]
+    assert list(m) == ["VSC", "BVSC", "AMFBVSC"]
+    for by_fault in m.values():
+        assert list(by_fault) == ["normal", "actuator", "sensor", "actuator-sensor"]
+        for cond, mm in by_fault.items():
+            assert mm["finite"]
+            assert len(mm["rms_tracking_error_rad"]) == 6
+            if cond == "normal":
+                assert max(mm["max_position_difference_rad"]) == 0.0
+    on_disk = json.loads((out / "control_metrics.json").read_text())
+    assert on_disk == json.loads(json.dumps(m))
+    for name in ("fig08_position_tracking.png", "fig09_actuator_position_difference.png",
+                 "fig10_sensor_position_difference.png",
+                 "fig11_actuator-sensor_position_difference.png"):
+        assert (out / name).stat().st_size > 10_000
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]
+
+
+def test_bvsc_chatters_less_than_vsc(result):
+    m = result[0]["metrics"]
+    for cond in m["VSC"]:
+        assert (np.array(m["BVSC"][cond]["chattering_index"])
+                < np.array(m["VSC"][cond]["chattering_index"])).all()
+
+
+def test_sensor_offset_compensated_by_amfbvsc(result):
+    # BVSC tracks the biased measurement: the true position moves by the offset
+    m = result[0]["metrics"]
+    b = np.deg2rad(0.015)
+    assert m["BVSC"]["sensor"]["at_fault_joint"]["max_position_difference_rad"] > 0.8 * b
+    assert m["AMFBVSC"]["sensor"]["at_fault_joint"]["max_position_difference_rad"] < 0.5 * b

@@ -1,0 +1,174 @@
+"""Control laws: the compiled kernels against hand-computed terms, batch == loop,
+real-time path == simulator, fuzzy and observer inputs used as documented."""
+
+import numpy as np
+import pytest
+
+from robofdc import dynamics as dyn
+from robofdc.control.amfbvsc import AMFBVSC
+from robofdc.control.bvsc import BVSC, RealTimeLoop, adaptive_fuzzy, lowpass_alpha
+from robofdc.control.fbvsc import FBVSC
+from robofdc.control.gains import AdaptiveGains, ObserverFeedbackGains
+from robofdc.control.mfbvsc import MFBVSC
+from robofdc.control.registry import CONTROLLERS, make_controller, parse_controllers
+from robofdc.control.vsc import VSC
+from robofdc.errors import ConfigError
+from robofdc.experiments.simulate import build_models
+from robofdc.faults import FaultBatch, FaultSpec
+from robofdc.fuzzy import evaluate, table2_pd
+from robofdc.scenario import Scenario
+from robofdc.sim import ObserverOutput, simulate
+from robofdc.trajectory import Reference
+
+DT = 1e-3
+
+
+@pytest.fixture(scope="module")
+def models():
+    return build_models(Scenario())
+
+
+def _ref(q, n=6):
+    return Reference(np.asarray(q, float), np.zeros(n), np.zeros(n))
+
+
+def _est(n_runs, fault=0.0, vel=0.0):
+    z = np.zeros((n_runs, 6))
+    return ObserverOutput(z, z + vel, z + fault, z, z)
+
+
+def test_registry_names_and_parse():
+    assert list(CONTROLLERS) == ["VSC", "BVSC", "FBVSC", "MFBVSC", "AMFBVSC"]
+    assert parse_controllers("AMFBVSC,BVSC") == ("AMFBVSC", "BVSC")
+    for bad in ("PID", "BVSC,BVSC", "", "VSC,"):
+        with pytest.raises(ConfigError, match="--controllers"):
+            parse_controllers(bad)
+
+
+def test_bvsc_first_step_is_nominal_computed_torque(models):
+    # at rest on the reference every surface is zero, so tau = g_nom(q) (+ nothing)
+    _, nom = models
+    q = np.array([[0.1, 0.7, -3.0, 0.2, 0.5, 0.1]])
+    ctl = BVSC(nom)
+    st = ctl.init(q, _ref(q[0]), DT)
+    st, tau = ctl.step(st, q, _ref(q[0]), None, DT)
+    g = np.empty(6)
+    dyn.gravity_torque(nom.params, q[0], g)
+    np.testing.assert_allclose(tau[0], g, rtol=0, atol=1e-10)  # same RNEA, rounding only
+
+
+def test_fbvsc_adds_table2_output_and_its_integral(models):
+    _, nom = models
+    q_ref = np.array([0.1, 0.7, -3.0, 0.2, 0.5, 0.1])
+    e = np.array([0.01, -0.02, 0.005, 0.0, -0.001, 0.03])
+    y = (q_ref + e)[None]
+    b, f = BVSC(nom), FBVSC(nom)
+    _, tb = b.step(b.init(y, _ref(q_ref), DT), y, _ref(q_ref), None, DT)
+    _, tf = f.step(f.init(y, _ref(q_ref), DT), y, _ref(q_ref), None, DT)
+    fg = f.fuzzy
+    # e_dot = 0: velocity filter starts at qd_ref = 0 and y has not moved
+    upd = fg.u_gain * evaluate(table2_pd(n_points=fg.n_points), fg.e_gain * e, 0.0)
+    np.testing.assert_allclose(tf[0] - tb[0], upd * (1.0 + DT * fg.pi_gain_per_s),
+                               rtol=0, atol=1e-9)
+    assert np.all(np.sign(upd[e != 0]) == -np.sign(e[e != 0]))  # pushes back to the reference
+
+
+def test_vsc_compensates_filtered_fault_estimate(models):
+    _, nom = models
+    q = np.array([[0.1, 0.7, -3.0, 0.2, 0.5, 0.1]])
+    c = VSC(nom)
+    _, t0 = c.step(c.init(q, _ref(q[0]), DT), q, _ref(q[0]), None, DT)
+    _, t1 = c.step(c.init(q, _ref(q[0]), DT), q, _ref(q[0]), _est(1, fault=2.0), DT)
+    np.testing.assert_allclose(t0 - t1, 2.0 * lowpass_alpha(c.fault_cutoff_hz, DT), atol=1e-12)
+
+
+def test_mfbvsc_requires_observer_and_uses_its_fault(models):
+    _, nom = models
+    q = np.array([[0.1, 0.7, -3.0, 0.2, 0.5, 0.1]])
+    c = MFBVSC(nom, observer=ObserverFeedbackGains(compensate_fault=True, fault_highpass_hz=0.0))
+    st = c.init(q, _ref(q[0]), DT)
+    with pytest.raises(ConfigError, match="MFBVSC feedback"):
+        c.step(st, q, _ref(q[0]), None, DT)
+    _, t0 = c.step(st, q, _ref(q[0]), _est(1), DT)
+    _, t1 = c.step(st, q, _ref(q[0]), _est(1, fault=1.0), DT)
+    np.testing.assert_allclose(t0 - t1, lowpass_alpha(50.0, DT), atol=1e-12)
+
+
+def test_sensor_offset_jump_is_estimated_and_removed(models):
+    _, nom = models
+    q = np.array([[0.1, 0.7, -3.0, 0.2, 0.5, 0.1]])
+    b = np.deg2rad(0.015)
+    c = AMFBVSC(nom)
+    st = c.init(q, _ref(q[0]), DT)
+    st, _ = c.step(st, q, _ref(q[0]), _est(1), DT)
+    s_ok, t_ok = c.step(st, q, _ref(q[0]), _est(1), DT)
+    y = q.copy()
+    y[0, 1] += b
+    s_j, t_j = c.step(st, y, _ref(q[0]), _est(1), DT)
+    np.testing.assert_allclose(s_j.offset[0], [0, b, 0, 0, 0, 0], atol=1e-15)
+    np.testing.assert_allclose(t_j, t_ok, atol=1e-9)
+    # noise-sized steps are not offsets
+    y = q + 3e-5
+    s_n, _ = c.step(st, y, _ref(q[0]), _est(1), DT)
+    assert np.all(s_n.offset == 0.0)
+
+
+def test_adaptive_factor_range_and_minimum_on_surface():
+    g = AdaptiveGains()
+    fz = adaptive_fuzzy(g)
+    e = np.linspace(-2, 2, 41)
+    d = evaluate(fz, e[:, None], e[None, :])
+    assert d.min() >= g.d_min and d.max() <= g.d_max
+    assert d[20, 20] == d.min()
+    assert d[0, 0] > 2 * d[20, 20]
+
+
+def test_amfbvsc_scales_switching_gain(models):
+    # the switching term acts on the torque rate: after one tick its effect is
+    # M dt^2 (mu1 + mu2) d_f / k2 on a; compare two d_f ranges
+    _, nom = models
+    q_ref = np.array([0.1, 0.7, -3.0, 0.2, 0.5, 0.1])
+    y = (q_ref + 1e-4)[None]
+    small = AMFBVSC(nom, adaptive=AdaptiveGains(d_min=0.1, d_max=0.2))
+    large = AMFBVSC(nom, adaptive=AdaptiveGains(d_min=5.0, d_max=6.0))
+    _, ts = small.step(small.init(y, _ref(q_ref), DT), y, _ref(q_ref), _est(1), DT)
+    _, tl = large.step(large.init(y, _ref(q_ref), DT), y, _ref(q_ref), _est(1), DT)
+    assert np.all(np.abs(tl - ts) > 0)
+
+
+@pytest.mark.parametrize("name", list(CONTROLLERS))
+def test_batch_rows_equal_single_runs(models, name):
+    _, nom = models
+    ctl = make_controller(name, nom)
+    rng = np.random.default_rng(3)
+    q_ref = np.array([0.1, 0.7, -3.0, 0.2, 0.5, 0.1])
+    ys = q_ref + 1e-3 * rng.standard_normal((3, 20, 6))
+    est = ObserverOutput(*(0.1 * rng.standard_normal((5, 3, 20, 6))))
+    ref = _ref(q_ref)
+    sb = ctl.init(ys[:, 0], ref, DT)
+    singles = [ctl.init(ys[i:i + 1, 0], ref, DT) for i in range(3)]
+    for k in range(20):
+        ek = ObserverOutput(*(np.ascontiguousarray(a[:, k]) for a in est))
+        sb, tb = ctl.step(sb, np.ascontiguousarray(ys[:, k]), ref, ek, DT)
+        for i in range(3):
+            ei = ObserverOutput(*(np.ascontiguousarray(a[i:i + 1, k]) for a in est))
+            singles[i], ti = ctl.step(singles[i], np.ascontiguousarray(ys[i:i + 1, k]), ref, ei, DT)
+            np.testing.assert_array_equal(tb[i], ti[0])  # same kernel per row: bit-identical
+
+
+def test_realtime_loop_equals_simulator(models):
+    from robofdc.observers import observer_bank
+    plant, nom = models
+    s = Scenario()
+    ctl = make_controller("AMFBVSC", nom)
+    obs = observer_bank(nom)["ANHVSO"]
+    fb = FaultBatch.from_specs([FaultSpec("actuator-sensor", joint=(2,), onset_s=0.1)] * 2)
+    # torque noise off: the real-time loop's observer reads the commanded torque
+    res = simulate(plant, ctl, s.trajectory, fb, dt=DT, n_steps=250, seed=0,
+                   position_std=s.noise.position_std, torque_std=np.zeros(6),
+                   observers={"ANHVSO": obs}, feedback="ANHVSO")
+    ref = s.trajectory.evaluate(res.t)
+    loop = RealTimeLoop(ctl, obs, DT, res.y[0, 0], ref.qd[0])
+    for k in range(250):
+        tau = loop.step(np.ascontiguousarray(res.y[0, k]), ref.q[k], ref.qd[k], ref.qdd[k])
+        np.testing.assert_array_equal(tau, res.tau[0, k])
