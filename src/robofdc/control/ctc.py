@@ -19,6 +19,7 @@ import numpy as np
 from robofdc import dynamics as dyn
 from robofdc.robots import RobotModel
 from robofdc.sim.interfaces import ObserverOutput
+from robofdc.sim.plant import PARALLEL_MIN_RUNS
 from robofdc.trajectory import Reference
 
 
@@ -30,21 +31,37 @@ class CTCState(NamedTuple):
     e_int: np.ndarray       # integral of the position error, rad*s
 
 
+@nb.njit(cache=True)
+def _ctc_row(p, y, y_prev, v_hat, e_int, q_ref, qd_ref, qdd_ref, kp, kd, ki, alpha, dt,
+             v_out, e_out, tau_out, a, r):
+    n = y.shape[1]
+    for i in range(n):
+        raw = (y[r, i] - y_prev[r, i]) / dt
+        v = v_hat[r, i] + alpha * (raw - v_hat[r, i])
+        e = q_ref[r, i] - y[r, i]
+        ei = e_int[r, i] + e * dt
+        v_out[r, i] = v
+        e_out[r, i] = ei
+        a[r, i] = qdd_ref[r, i] + kd * (qd_ref[r, i] - v) + kp * e + ki * ei
+    dyn.inverse_dynamics(p, y[r], v_out[r], a[r], tau_out[r])
+
+
+# Two loops over one row kernel: thread dispatch costs more than it saves for a few
+# robots (a single real-time robot in particular).
+@nb.njit(cache=True)
+def _ctc_serial(p, y, y_prev, v_hat, e_int, q_ref, qd_ref, qdd_ref, kp, kd, ki, alpha, dt,
+                v_out, e_out, tau_out, a):
+    for r in range(y.shape[0]):
+        _ctc_row(p, y, y_prev, v_hat, e_int, q_ref, qd_ref, qdd_ref, kp, kd, ki, alpha, dt,
+                 v_out, e_out, tau_out, a, r)
+
+
 @nb.njit(cache=True, parallel=True)
-def _ctc_step(p, y, y_prev, v_hat, e_int, q_ref, qd_ref, qdd_ref, kp, kd, ki, alpha, dt,
-              v_out, e_out, tau_out):
-    N, n = y.shape
-    for r in nb.prange(N):
-        a = np.empty(n)
-        for i in range(n):
-            raw = (y[r, i] - y_prev[r, i]) / dt
-            v = v_hat[r, i] + alpha * (raw - v_hat[r, i])
-            e = q_ref[r, i] - y[r, i]
-            ei = e_int[r, i] + e * dt
-            v_out[r, i] = v
-            e_out[r, i] = ei
-            a[i] = qdd_ref[r, i] + kd * (qd_ref[r, i] - v) + kp * e + ki * ei
-        dyn.inverse_dynamics(p, y[r], v_out[r], a, tau_out[r])
+def _ctc_parallel(p, y, y_prev, v_hat, e_int, q_ref, qd_ref, qdd_ref, kp, kd, ki, alpha, dt,
+                  v_out, e_out, tau_out, a):
+    for r in nb.prange(y.shape[0]):
+        _ctc_row(p, y, y_prev, v_hat, e_int, q_ref, qd_ref, qdd_ref, kp, kd, ki, alpha, dt,
+                 v_out, e_out, tau_out, a, r)
 
 
 @dataclass(frozen=True)
@@ -79,8 +96,9 @@ class ComputedTorquePID:
         v = np.empty(shape)
         e = np.empty(shape)
         tau = np.empty(shape)
-        qr, qdr, qddr = (np.broadcast_to(x, shape) for x in ref)
-        _ctc_step(self.model.params, y, state.y_prev, state.v_hat, state.e_int,
-                  np.ascontiguousarray(qr), np.ascontiguousarray(qdr), np.ascontiguousarray(qddr),
-                  3.0 * w * w, 3.0 * w, w ** 3, dt / (tf + dt), dt, v, e, tau)
+        a = np.empty(shape)
+        qr, qdr, qddr = (np.ascontiguousarray(np.broadcast_to(x, shape)) for x in ref)
+        kernel = _ctc_parallel if shape[0] >= PARALLEL_MIN_RUNS else _ctc_serial
+        kernel(self.model.params, y, state.y_prev, state.v_hat, state.e_int, qr, qdr, qddr,
+               3.0 * w * w, 3.0 * w, w ** 3, dt / (tf + dt), dt, v, e, tau, a)
         return CTCState(y.copy(), v, e), tau

@@ -84,7 +84,22 @@ def plant_scratch(n_runs: int, n_joints: int) -> np.ndarray:
     return np.empty((n_runs, _S_ROWS, n_joints))
 
 
+#: Batches smaller than this run serially: thread dispatch costs more than it saves.
+PARALLEL_MIN_RUNS = 8
+
+
+@nb.njit(cache=True)
+def _plant_serial(p, q, qd, tau, actuator, onset, t, dt, substeps, q_out, qd_out, scratch):
+    for r in range(q.shape[0]):
+        _plant_row(p, q, qd, tau, actuator, onset, t, dt, substeps, q_out, qd_out, scratch, r)
+
+
 @nb.njit(cache=True, parallel=True)
+def _plant_parallel(p, q, qd, tau, actuator, onset, t, dt, substeps, q_out, qd_out, scratch):
+    for r in nb.prange(q.shape[0]):
+        _plant_row(p, q, qd, tau, actuator, onset, t, dt, substeps, q_out, qd_out, scratch, r)
+
+
 def plant_step_batch(p, q, qd, tau, actuator, onset, t, dt, substeps, q_out, qd_out, scratch):
     """Advance every run of a batch by one control period.
 
@@ -109,8 +124,8 @@ def plant_step_batch(p, q, qd, tau, actuator, onset, t, dt, substeps, q_out, qd_
     scratch : ndarray of shape (N, 12, n)
         From :func:`plant_scratch`.
     """
-    for r in nb.prange(q.shape[0]):
-        _plant_row(p, q, qd, tau, actuator, onset, t, dt, substeps, q_out, qd_out, scratch, r)
+    kernel = _plant_parallel if q.shape[0] >= PARALLEL_MIN_RUNS else _plant_serial
+    kernel(p, q, qd, tau, actuator, onset, t, dt, substeps, q_out, qd_out, scratch)
 
 
 @nb.njit(cache=True)
