@@ -47,7 +47,8 @@ SCENARIO_SECTIONS: dict[str, type] = {
 
 
 #: Modules whose ``CONFIG_SECTIONS`` mapping adds sections to :func:`full_schema`.
-SECTION_PROVIDERS: tuple[str, ...] = ("robofdc.observers", "robofdc.experiments.control")
+SECTION_PROVIDERS: tuple[str, ...] = ("robofdc.observers", "robofdc.experiments.diagnose",
+                                     "robofdc.experiments.control")
 
 
 def full_schema() -> dict[str, type]:

@@ -1,0 +1,69 @@
+"""Data-set design (labels vs onsets, exact class sizes) and the train/test splits."""
+
+import numpy as np
+import pytest
+
+from robofdc.config import build_sections, scenario_from_sections, SCENARIO_SECTIONS
+from robofdc.experiments.diagnose import (DiagnosisSettings, design_runs, split_indices)
+
+
+def _scenario(duration_s=2.0):
+    return scenario_from_sections(build_sections({"simulation": {"duration_s": duration_s}},
+                                                 SCENARIO_SECTIONS))
+
+
+SETTINGS = DiagnosisSettings(window_s=0.05, hop_s=0.002, warmup_s=0.2, onset_min_s=0.5,
+                             onset_max_s=1.2, min_runs_per_class=6)
+
+
+def test_design_has_exact_class_sizes_and_onset_consistent_labels():
+    d = design_runs(_scenario(), SETTINGS, 8000, seed=3)
+    assert np.bincount(d.label, minlength=4).tolist() == [2000] * 4
+    assert np.bincount(d.run_class, minlength=4).min() >= 6
+    onset = np.array([s.onset_s for s in d.specs])
+    t0 = d.start * d.dt
+    t1 = (d.start + d.window - 1) * d.dt
+    faulty = d.run_class[d.run] > 0
+    # A fault label only after the onset, with the run's class; a normal window of a
+    # fault run lies wholly before the onset; nothing before the warm-up.
+    assert np.all(t0[d.label > 0] >= onset[d.run[d.label > 0]] - 1e-12)
+    assert np.all(d.label[d.label > 0] == d.run_class[d.run[d.label > 0]])
+    pre = faulty & (d.label == 0)
+    assert np.all(t1[pre] < onset[d.run[pre]])
+    assert t0.min() >= SETTINGS.warmup_s - 1e-12
+    assert np.all(d.start + d.window <= d.n_steps)
+    # Faults are drawn on several joints with both signs.
+    act = [s.actuator_Nm for s in d.specs if s.kind == "actuator"]
+    assert min(act) < 0 < max(act)
+    assert len({s.joint for s in d.specs if s.kind != "none"}) > 1
+    # Same seed, same design.
+    d2 = design_runs(_scenario(), SETTINGS, 8000, seed=3)
+    assert np.array_equal(d.start, d2.start) and np.array_equal(d.run, d2.run)
+
+
+def test_split_by_run_has_no_group_overlap():
+    d = design_runs(_scenario(), SETTINGS, 8000, seed=4)
+    train, test = split_indices(d.label, d.run, d.run_class, "run", 0.25, seed=0)
+    assert np.intersect1d(d.run[train], d.run[test]).size == 0
+    assert train.size + test.size == d.label.size
+    assert np.union1d(train, test).size == d.label.size
+    for c in range(4):  # every class on both sides, near the asked share
+        frac = np.mean(d.label[test] == c) * test.size / np.sum(d.label == c)
+        assert 0.1 < frac < 0.45
+
+
+def test_random_split_is_exact_and_stratified():
+    d = design_runs(_scenario(), SETTINGS, 8000, seed=5)
+    train, test = split_indices(d.label, d.run, d.run_class, "random", 0.25, seed=0)
+    assert np.bincount(d.label[test], minlength=4).tolist() == [500] * 4
+    assert np.bincount(d.label[train], minlength=4).tolist() == [1500] * 4
+    # The paper's split puts windows of the same runs on both sides (the leak).
+    assert np.intersect1d(d.run[train], d.run[test]).size > 0
+
+
+def test_design_refuses_bad_sizes():
+    from robofdc.errors import ConfigError
+    with pytest.raises(ConfigError, match="multiple of 4"):
+        design_runs(_scenario(), SETTINGS, 1002, seed=0)
+    with pytest.raises(ConfigError, match="window_s"):
+        design_runs(_scenario(0.3), SETTINGS, 1000, seed=0)

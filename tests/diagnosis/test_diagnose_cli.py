@@ -1,0 +1,139 @@
+"""``robofdc diagnose`` end to end (tiny, with a stand-in observer) and its bad inputs."""
+
+import json
+
+import numpy as np
+import pytest
+from scipy.signal import lfilter
+
+from robofdc.cli import main
+from robofdc.sim.interfaces import ObserverOutput
+
+TINY = """
+[simulation]
+duration_s = 0.6
+[diagnosis]
+window_s = 0.02
+hop_s = 0.002
+warmup_s = 0.1
+onset_min_s = 0.2
+onset_max_s = 0.3
+nn_train_runs = 2
+min_runs_per_class = 3
+baselines = ["cart", "knn"]
+baseline_train_samples = 1000
+"""
+
+
+class StandInObserver:
+    """Model-free stand-in: constant-velocity position predictor, high-passed torque."""
+
+    name = "stand-in"
+
+    def __init__(self, alpha):
+        self.alpha = alpha
+
+    def run(self, y, tau, dt):
+        pred = y.copy()
+        pred[:, 2:] = 2 * y[:, 1:-1] - y[:, :-2]
+        low = lfilter([self.alpha], [1, self.alpha - 1], tau, axis=1)
+        z = np.zeros_like(y)
+        return ObserverOutput(y, z, z, y - pred, tau - low)
+
+
+def stand_in_factory(nominal, y, tau, dt, gains=None):
+    assert y.shape == tau.shape and y.shape[0] == 2  # nn_train_runs fault-free runs
+    return {name: StandInObserver(a) for name, a in
+            (("VSO", 0.5), ("HVSO", 0.2), ("NHVSO", 0.1), ("ANHVSO", 0.05))}
+
+
+@pytest.fixture
+def tiny_config(tmp_path, monkeypatch):
+    import robofdc.experiments.diagnose as diag
+    monkeypatch.setattr(diag, "default_observers", stand_in_factory)
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY)
+    return path
+
+
+def test_tiny_diagnose_writes_metrics_and_figures(tiny_config, tmp_path, capsys):
+    out = tmp_path / "out"
+    rc = main(["diagnose", "--config", str(tiny_config), "--samples", "2000", "--seed", "1",
+               "--out", str(out)])
+    assert rc == 0
+    printed = capsys.readouterr().out
+    assert "Table 3" in printed and "ANHVSO paper" in printed and "98.7" in printed
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["samples"] == 2000 and m["split"] == "run" and m["kernel"] == "linear"
+    assert m["dataset"]["runs_in_both"] == 0
+    assert m["dataset"]["train_samples"] + m["dataset"]["test_samples"] == 2000
+    for name in ("VSO", "HVSO", "NHVSO", "ANHVSO"):
+        o = m["observers"][name]
+        acc = o["accuracy"]
+        for key in ("normal", "actuator", "sensor", "actuator-sensor", "average"):
+            assert 0.0 <= acc[key] <= 1.0
+        cm = np.asarray(o["confusion"])
+        assert cm.shape == (4, 4) and cm.sum() == m["dataset"]["test_samples"]
+        assert set(o["baselines"]) == {"cart", "knn"}
+        assert o["baselines"]["knn"]["train_samples"] == 1000
+        assert (out / f"residuals_{name}.png").stat().st_size > 10_000
+    for f in ("energies.png", "confusion.png", "table3.txt", "config.toml", "dataset.parquet"):
+        assert (out / f).stat().st_size > 0
+    from robofdc.io import read_table
+    cols, meta = read_table(out / "dataset.parquet")
+    assert cols["label"].size == 2000 and "ANHVSO.E_tau6" in cols
+    assert "[diagnosis]" in meta["robofdc.config"] and "[noise]" in meta["robofdc.config"]
+    assert not list(out.glob(".*tmp*"))  # no temporary left
+
+
+def test_random_split_option(tiny_config, tmp_path):
+    out = tmp_path / "r"
+    cfg = tmp_path / "nofig.toml"
+    cfg.write_text(TINY + "figures = false\nsave_dataset = false\nbaselines = []\n")
+    cfg.write_text(cfg.read_text().replace('baselines = ["cart", "knn"]\n', ""))
+    assert main(["diagnose", "--config", str(cfg), "--samples", "2000", "--split",
+                 "random", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["config.toml", "metrics.json",
+                                                     "table3.txt"]
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["dataset"]["test_per_class"] == {"normal": 125, "actuator": 125, "sensor": 125,
+                                              "actuator-sensor": 125}
+
+
+@pytest.mark.parametrize("args,extra,match", [
+    (["--kernel", "poly"], "", "--kernel"),
+    (["--split", "half"], "", "--split"),
+    (["--samples", "2001"], "", "multiple of 4"),
+    (["--samples", "-8"], "", "--samples"),
+    ([], "[simulation]\nduration_s = 1.0\n[diagnosis]\nwindow_s = 5.0\n", "window_s"),
+    ([], "[noise]\nposition_deg = nan\n", "noise.position_deg"),
+    ([], "[noise]\ntorque_Nm = -0.01\n", "noise.torque_Nm"),
+    ([], "[diagnosis]\nbogus = 1\n", "diagnosis.bogus"),
+])
+def test_bad_inputs_one_line_exit_2_nothing_written(tmp_path, capsys, args, extra, match):
+    out = tmp_path / "never"
+    argv = ["diagnose", "--out", str(out)] + args
+    if extra:
+        cfg = tmp_path / "bad.toml"
+        cfg.write_text(extra)
+        argv += ["--config", str(cfg)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("robofdc: error:") and match in err and "\n" not in err
+    assert not out.exists()
+
+
+def test_failure_mid_run_leaves_nothing(tiny_config, tmp_path, monkeypatch):
+    import robofdc.experiments.diagnose as diag
+
+    def broken(*a, **k):
+        raise RuntimeError("table failed")
+    # Fails inside the output block, after dataset.parquet and config.toml were written
+    # to their temporary names: everything must be rolled back.
+    monkeypatch.setattr(diag, "format_table3", broken)
+    cfg = tmp_path / "nofig.toml"
+    cfg.write_text(TINY + "figures = false\n")
+    out = tmp_path / "o"
+    with pytest.raises(RuntimeError):
+        main(["diagnose", "--config", str(cfg), "--samples", "2000", "--out", str(out)])
+    assert not out.exists()
