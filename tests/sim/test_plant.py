@@ -127,3 +127,24 @@ def test_no_nan_over_random_scenarios(plant):
     res = _run(plant, specs, n_steps=600, pos_std=np.deg2rad(0.01), tq_std=0.1)
     for arr in res[:6]:
         assert np.all(np.isfinite(arr))
+
+
+def test_threaded_batch_equals_single_thread(plant):
+    """Splitting runs over worker threads changes nothing, bit for bit."""
+    rng = np.random.default_rng(2)
+    specs = [FaultSpec(["none", "actuator", "sensor"][i % 3], joint=int(rng.integers(1, 7)),
+                       onset_s=0.1) for i in range(20)]
+    s = Scenario()
+    nominal = s.model.apply(plant)
+    from robofdc.observers import observer_bank
+    kw = dict(dt=1e-3, n_steps=300, seed=5, position_std=s.noise.position_std,
+              torque_std=s.noise.torque_std,
+              observers={"HVSO": observer_bank(nominal, None)["HVSO"]})
+    one = simulate(plant, ComputedTorquePID(nominal), s.trajectory, FaultBatch.from_specs(specs),
+                   threads=1, **kw)
+    two = simulate(plant, ComputedTorquePID(nominal), s.trajectory, FaultBatch.from_specs(specs),
+                   threads=2, **kw)
+    for a, b in zip(one[:9], two[:9]):
+        np.testing.assert_array_equal(a, b)
+    for a, b in zip(one.observers["HVSO"], two.observers["HVSO"]):
+        np.testing.assert_array_equal(a, b)

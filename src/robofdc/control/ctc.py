@@ -19,7 +19,7 @@ import numpy as np
 from robofdc import dynamics as dyn
 from robofdc.robots import RobotModel
 from robofdc.sim.interfaces import ObserverOutput
-from robofdc.sim.plant import PARALLEL_MIN_RUNS
+from robofdc.sim.plant import use_parallel
 from robofdc.trajectory import Reference
 
 
@@ -48,7 +48,7 @@ def _ctc_row(p, y, y_prev, v_hat, e_int, q_ref, qd_ref, qdd_ref, kp, kd, ki, alp
 
 # Two loops over one row kernel: thread dispatch costs more than it saves for a few
 # robots (a single real-time robot in particular).
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _ctc_serial(p, y, y_prev, v_hat, e_int, q_ref, qd_ref, qdd_ref, kp, kd, ki, alpha, dt,
                 v_out, e_out, tau_out, a):
     for r in range(y.shape[0]):
@@ -56,7 +56,7 @@ def _ctc_serial(p, y, y_prev, v_hat, e_int, q_ref, qd_ref, qdd_ref, kp, kd, ki, 
                  v_out, e_out, tau_out, a, r)
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, parallel=True, nogil=True)
 def _ctc_parallel(p, y, y_prev, v_hat, e_int, q_ref, qd_ref, qdd_ref, kp, kd, ki, alpha, dt,
                   v_out, e_out, tau_out, a):
     for r in nb.prange(y.shape[0]):
@@ -98,7 +98,7 @@ class ComputedTorquePID:
         tau = np.empty(shape)
         a = np.empty(shape)
         qr, qdr, qddr = (np.ascontiguousarray(np.broadcast_to(x, shape)) for x in ref)
-        kernel = _ctc_parallel if shape[0] >= PARALLEL_MIN_RUNS else _ctc_serial
+        kernel = _ctc_parallel if use_parallel(shape[0]) else _ctc_serial
         kernel(self.model.params, y, state.y_prev, state.v_hat, state.e_int, qr, qdr, qddr,
                3.0 * w * w, 3.0 * w, w ** 3, dt / (tf + dt), dt, v, e, tau, a)
         return CTCState(y.copy(), v, e), tau

@@ -50,6 +50,7 @@ from robofdc.fuzzy import evaluate_scalar, table1_anhvso
 from robofdc.observers.gains import ObserverGains
 from robofdc.observers.network import TorqueNetwork, network_torque
 from robofdc.sim.interfaces import ObserverOutput
+from robofdc.sim.plant import use_parallel
 
 __all__ = ["ObserverState", "SlidingObserver", "KIND_FIRST_ORDER", "KIND_HIGHER_ORDER"]
 
@@ -60,7 +61,6 @@ KIND_HIGHER_ORDER = 1  # HVSO family, Eq. 10-21
 _G_MU1, _G_MU2, _G_MU3, _G_MU7, _G_PSI, _G_KE, _G_KED, _G_EPS = range(8)
 
 _NEWTON_ITERS = 60
-_PARALLEL_MIN_RUNS = 8  # below this, thread dispatch costs more than it saves
 
 
 class ObserverState(NamedTuple):
@@ -277,7 +277,7 @@ def _step_batch(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th
                  r[k], th[k], wp[k], up[k], age[k:k + 1], y[k], tau[k], dt, tmp)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _step_serial(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th, wp, up,
                  age, y, tau, dt):
     # the same loop without thread dispatch: small batches from the Python protocol
@@ -426,7 +426,7 @@ class SlidingObserver:
             Sample period, s.
         """
         s = ObserverState(*(np.array(a, dtype=float, copy=True) for a in state))
-        kernel = _step_batch if s.x1.shape[0] >= _PARALLEL_MIN_RUNS else _step_serial
+        kernel = _step_batch if use_parallel(s.x1.shape[0]) else _step_serial
         kernel(self._kind, self._use_nn, self._uses_fuzzy, self._gv, self.nominal.params,
                     self._net, self._fz, *s, np.ascontiguousarray(y, dtype=float),
                     np.ascontiguousarray(tau, dtype=float), float(dt))

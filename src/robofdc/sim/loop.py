@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from concurrent.futures import ThreadPoolExecutor
 from typing import NamedTuple
 
+import numba as nb
 import numpy as np
 
 from robofdc.faults import FaultBatch
 from robofdc.robots import RobotModel
 from robofdc.sim.interfaces import Controller, Observer, ObserverOutput
-from robofdc.sim.plant import NoiseStream, measure_batch, plant_scratch, plant_step_batch
+from robofdc.sim.plant import (PARALLEL_MIN_RUNS, NoiseStream, measure_batch, plant_scratch,
+                               plant_step_batch)
 from robofdc.trajectory import Reference, SinusoidTrajectory
 
 
@@ -54,7 +57,8 @@ def simulate(plant: RobotModel, controller: Controller, trajectory: SinusoidTraj
              position_std: np.ndarray, torque_std: np.ndarray,
              observers: Mapping[str, Observer] | None = None, feedback: str | None = None,
              substeps: int = 1, record: bool = True,
-             progress: Callable[[int], None] | None = None) -> SimResult:
+             progress: Callable[[int], None] | None = None,
+             threads: int | None = None) -> SimResult:
     """Simulate a batch of closed-loop runs.
 
     Every run starts on the reference (``q = q_ref(0)``, ``qd = qd_ref(0)``); run ``r``
@@ -90,11 +94,50 @@ def simulate(plant: RobotModel, controller: Controller, trajectory: SinusoidTraj
         If False, only the final tick is kept in the arrays (for benchmarks).
     progress : callable, optional
         Called with the number of ticks done, every 256 ticks.
+    threads : int, optional
+        Threads the runs are split over (default: numba's thread count). Each thread
+        runs the whole time loop over its share of the runs with single-threaded
+        kernels: one synchronisation per batch instead of one per kernel call per
+        tick, which on a loaded machine costs more than the work (measured:
+        ``bench/bench_loop.py``). Results do not depend on it.
 
     Returns
     -------
     SimResult
     """
+    n_threads = nb.get_num_threads() if threads is None else int(threads)
+    n_runs = faults.n_runs
+    if n_threads > 1 and n_runs >= 2 * PARALLEL_MIN_RUNS:
+        groups = np.array_split(np.arange(n_runs), min(n_threads, n_runs // PARALLEL_MIN_RUNS))
+
+        def part(i_group: tuple[int, np.ndarray]) -> SimResult:
+            i, idx = i_group
+            nb.set_num_threads(1)  # thread-local: this worker's kernels stay serial
+            sub = FaultBatch(*(np.asarray(a)[idx] for a in faults))
+            return _simulate_runs(plant, controller, trajectory, sub, idx, dt, n_steps, seed,
+                                  position_std, torque_std, observers, feedback, substeps,
+                                  record, progress if i == 0 else None)
+
+        with ThreadPoolExecutor(len(groups)) as pool:
+            parts = list(pool.map(part, enumerate(groups)))
+        cat = lambda xs: np.concatenate(xs, axis=0)  # noqa: E731
+        first = parts[0]
+        return SimResult(first.t, *(cat([getattr(r, f) for r in parts])
+                                    for f in ("q", "qd", "y", "tau", "tau_meas")),
+                         first.q_ref, cat([r.fault_class for r in parts]),
+                         cat([r.fault_joint for r in parts]),
+                         {name: ObserverOutput(*(cat([getattr(r.observers[name], f) for r in parts])
+                                                 for f in ObserverOutput._fields))
+                          for name in first.observers})
+    return _simulate_runs(plant, controller, trajectory, faults, np.arange(n_runs), dt, n_steps,
+                          seed, position_std, torque_std, observers, feedback, substeps, record,
+                          progress)
+
+
+def _simulate_runs(plant, controller, trajectory, faults, run_index, dt, n_steps, seed,
+                   position_std, torque_std, observers, feedback, substeps, record,
+                   progress) -> SimResult:
+    """The time loop over one group of runs (``run_index``: their indices in the batch)."""
     observers = dict(observers or {})
     if feedback is not None and feedback not in observers:
         raise KeyError(f"feedback observer {feedback!r} not among {list(observers)}")
@@ -103,8 +146,8 @@ def simulate(plant: RobotModel, controller: Controller, trajectory: SinusoidTraj
     p = plant.params
     t = np.arange(n_steps) * dt
     ref_all = trajectory.evaluate(t)
-    pos_noise = NoiseStream(seed, n_runs, n, position_std, stream=0)
-    tq_noise = NoiseStream(seed, n_runs, n, torque_std, stream=1)
+    pos_noise = NoiseStream(seed, run_index, n, position_std, stream=0)
+    tq_noise = NoiseStream(seed, run_index, n, torque_std, stream=1)
 
     q = np.tile(ref_all.q[0], (n_runs, 1))
     qd = np.tile(ref_all.qd[0], (n_runs, 1))

@@ -88,13 +88,22 @@ def plant_scratch(n_runs: int, n_joints: int) -> np.ndarray:
 PARALLEL_MIN_RUNS = 8
 
 
-@nb.njit(cache=True)
+def use_parallel(n_runs: int) -> bool:
+    """Whether a batch kernel over ``n_runs`` runs should use numba's threads.
+
+    False for small batches and inside :func:`robofdc.sim.simulate`'s worker threads,
+    which set numba's (thread-local) thread count to 1.
+    """
+    return n_runs >= PARALLEL_MIN_RUNS and nb.get_num_threads() > 1
+
+
+@nb.njit(cache=True, nogil=True)
 def _plant_serial(p, q, qd, tau, actuator, onset, t, dt, substeps, q_out, qd_out, scratch):
     for r in range(q.shape[0]):
         _plant_row(p, q, qd, tau, actuator, onset, t, dt, substeps, q_out, qd_out, scratch, r)
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, parallel=True, nogil=True)
 def _plant_parallel(p, q, qd, tau, actuator, onset, t, dt, substeps, q_out, qd_out, scratch):
     for r in nb.prange(q.shape[0]):
         _plant_row(p, q, qd, tau, actuator, onset, t, dt, substeps, q_out, qd_out, scratch, r)
@@ -124,11 +133,11 @@ def plant_step_batch(p, q, qd, tau, actuator, onset, t, dt, substeps, q_out, qd_
     scratch : ndarray of shape (N, 12, n)
         From :func:`plant_scratch`.
     """
-    kernel = _plant_parallel if q.shape[0] >= PARALLEL_MIN_RUNS else _plant_serial
+    kernel = _plant_parallel if use_parallel(q.shape[0]) else _plant_serial
     kernel(p, q, qd, tau, actuator, onset, t, dt, substeps, q_out, qd_out, scratch)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def measure_batch(q, sensor, onset, t, noise, y_out):
     """Measured position ``y = q + sensor fault (t >= onset) + noise``, shape (N, n), rad."""
     N, n = q.shape
@@ -148,7 +157,9 @@ class NoiseStream:
     Parameters
     ----------
     seed : int
-    n_runs, n_joints : int
+    runs : int or ndarray of int
+        Number of runs, or the indices of the runs in their batch.
+    n_joints : int
     std : ndarray of shape (n_joints,)
         Standard deviation per channel.
     chunk : int
@@ -157,10 +168,12 @@ class NoiseStream:
         Which independent stream of each run (0 position, 1 torque, ...).
     """
 
-    def __init__(self, seed: int, n_runs: int, n_joints: int, std: np.ndarray,
+    def __init__(self, seed: int, runs: int | np.ndarray, n_joints: int, std: np.ndarray,
                  chunk: int = 1024, stream: int = 0):
-        self._rngs = [np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(stream, r)))
-                      for r in range(n_runs)]
+        runs = np.arange(runs) if np.ndim(runs) == 0 else np.asarray(runs)
+        n_runs = runs.shape[0]
+        self._rngs = [np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(stream, int(r))))
+                      for r in runs]
         self._std = np.asarray(std, dtype=float)
         self._zero = not np.any(self._std > 0)
         self._chunk = chunk
