@@ -85,7 +85,7 @@ def plant_scratch(n_runs: int, n_joints: int) -> np.ndarray:
 
 
 #: Batches smaller than this run serially: thread dispatch costs more than it saves.
-PARALLEL_MIN_RUNS = 8
+PARALLEL_MIN_RUNS = 32
 
 
 def use_parallel(n_runs: int) -> bool:
