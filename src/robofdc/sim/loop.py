@@ -12,8 +12,10 @@ import numpy as np
 from robofdc.faults import FaultBatch
 from robofdc.robots import RobotModel
 from robofdc.sim.interfaces import Controller, Observer, ObserverOutput
-from robofdc.sim.plant import (PARALLEL_MIN_RUNS, NoiseStream, measure_batch, plant_scratch,
-                               plant_step_batch)
+from robofdc.sim.plant import NoiseStream, measure_batch, plant_scratch, plant_step_batch
+
+#: Fewest runs worth a worker thread of their own in :func:`simulate`.
+_MIN_RUNS_PER_THREAD = 8
 from robofdc.trajectory import Reference, SinusoidTrajectory
 
 
@@ -107,8 +109,8 @@ def simulate(plant: RobotModel, controller: Controller, trajectory: SinusoidTraj
     """
     n_threads = nb.get_num_threads() if threads is None else int(threads)
     n_runs = faults.n_runs
-    if n_threads > 1 and n_runs >= 2 * PARALLEL_MIN_RUNS:
-        groups = np.array_split(np.arange(n_runs), min(n_threads, n_runs // PARALLEL_MIN_RUNS))
+    if n_threads > 1 and n_runs >= 2 * _MIN_RUNS_PER_THREAD:
+        groups = np.array_split(np.arange(n_runs), min(n_threads, n_runs // _MIN_RUNS_PER_THREAD))
 
         def part(i_group: tuple[int, np.ndarray]) -> SimResult:
             i, idx = i_group
