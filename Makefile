@@ -23,9 +23,11 @@ install: $(VENV)/.installed
 install-test: $(VENV)/.installed-test
 
 run: $(VENV)/.installed
-	$(VENV)/bin/robofdc simulate --fault actuator --joint 2 --duration 3 --out $(OUT)/simulate.parquet --plot $(OUT)/simulate.png
+	$(VENV)/bin/robofdc reproduce --scale quick --out $(OUT)/reproduce
 
+# The report test opens the report in headless Chromium (Debian packages).
 test: $(VENV)/.installed-test
+	sh tools/ensure_chromium.sh || echo "chromium unavailable: the browser test will skip"
 	$(PY) -m pytest -q
 
 bench: $(VENV)/.installed-test

@@ -24,11 +24,14 @@ sys.path.insert(0, str(HERE))
 
 #: Benchmark modules in ``bench/`` with a ``run(report) -> report`` function.
 SUITES = ("bench_loop", "bench_fuzzy", "bench_observers", "bench_control", "bench_diagnosis")
+#: Also selectable with ``--only``: the 1,000-run campaign takes most of an hour here.
+OPTIONAL = ("bench_campaign",)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", nargs="*", choices=SUITES, help="run only these suites")
+    ap.add_argument("--only", nargs="*", choices=SUITES + OPTIONAL,
+                    help="run only these suites")
     ap.add_argument("--quick", action="store_true", help="smaller sizes (smoke run)")
     ap.add_argument("--out", type=Path, default=HERE / "results.json")
     args = ap.parse_args(argv)

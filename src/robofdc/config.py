@@ -48,6 +48,7 @@ SCENARIO_SECTIONS: dict[str, type] = {
 
 #: Modules whose ``CONFIG_SECTIONS`` mapping adds sections to :func:`full_schema`.
 SECTION_PROVIDERS: tuple[str, ...] = ("robofdc.observers", "robofdc.experiments.diagnose",
+                                     "robofdc.campaign",
                                      "robofdc.experiments.control")
 
 

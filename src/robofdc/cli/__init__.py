@@ -19,7 +19,7 @@ from robofdc.errors import ConfigError
 EXIT_USAGE = 2
 
 #: Command modules (``robofdc.cli.<name>``), in help order.
-COMMANDS: tuple[str, ...] = ("simulate", "diagnose", "control", "config_cmd")
+COMMANDS: tuple[str, ...] = ("simulate", "diagnose", "control", "reproduce", "campaign", "config_cmd")
 
 
 class Parser(argparse.ArgumentParser):

@@ -1,0 +1,52 @@
+"""``robofdc campaign``: a grid or random design of scenarios run as Dask tasks."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("campaign", help="robustness campaign over scenario parameters (Dask)")
+    p.add_argument("config", type=Path, metavar="CONFIG.toml",
+                   help="campaign configuration ([campaign], [sweep] and scenario sections)")
+    p.add_argument("--out", type=Path, required=True,
+                   help="output directory (shards, setup, campaign_metrics.json, figures); "
+                   "rerun the same command to resume")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="existing Dask scheduler, tcp://host:port (default: start a "
+                   "LocalCluster)")
+    p.add_argument("--workers", type=int, default=2,
+                   help="worker processes of the LocalCluster, one thread each (default 2)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from robofdc.campaign.design import load_campaign
+    from robofdc.campaign.runner import check_out_dir, run_campaign
+    from robofdc.errors import bad
+    from robofdc.params import check_int
+
+    check_int("--workers", args.workers, low=1, high=4096)
+    if args.scheduler is not None and not args.scheduler.strip():
+        raise bad("--scheduler", "a scheduler address such as tcp://127.0.0.1:8786",
+                  args.scheduler)
+    campaign = load_campaign(args.config)
+    check_out_dir(campaign, args.out)
+
+    def say(msg: str) -> None:
+        sys.stderr.write(f"campaign: {msg}\n")
+        sys.stderr.flush()
+
+    s = run_campaign(campaign, args.out, scheduler=args.scheduler, workers=args.workers,
+                     progress=say)
+    print(f"{s['points']} points: {s['computed']} computed, {s['reused']} reused, "
+          f"{len(s['crashed'])} crashed, {s['nonfinite_runs']} non-finite runs; "
+          f"tasks {s['tasks_s']:.1f} s ({s['shards_per_s']:.2f} shards/s), "
+          f"total {s['wall_s']:.1f} s")
+    for c in s["crashed"]:
+        print(f"crashed: point {c['index']}: {c['error']}", file=sys.stderr)
+    if s["metrics"]:
+        print(f"metrics: {s['metrics']}")
+    return 1 if s["crashed"] else 0

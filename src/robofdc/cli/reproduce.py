@@ -1,0 +1,43 @@
+"""``robofdc reproduce``: the whole paper pipeline and its self-contained HTML report."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("reproduce", help="the paper end to end: simulation, observers, SVM, "
+                       "controllers; writes report.html, metrics.json, figures/")
+    p.add_argument("--out", type=Path, required=True, help="output directory (replaced as a "
+                   "whole, only once the new report is complete)")
+    p.add_argument("--scale", default="quick",
+                   help="quick (default, ~40k samples) | paper (2,000,000 samples) | "
+                   "smoke (seconds; tests only)")
+    p.add_argument("--seed", type=_int_arg("--seed"), default=0, help="seed of every draw")
+    p.add_argument("--config", type=Path, help="TOML configuration: scenario sections, "
+                   "[observers], [diagnosis], [control] (keys: `robofdc config`)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.set_defaults(func=run)
+
+
+def _int_arg(name: str):
+    def parse(text: str) -> int:
+        from robofdc.errors import bad
+        try:
+            return int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(str(bad(name, "an integer", text))) from None
+    return parse
+
+
+def run(args: argparse.Namespace) -> int:
+    from robofdc.experiments.reproduce import reproduce, scale_plan, summary_table
+
+    scale_plan(args.scale)  # refuse a bad scale before any work
+    metrics = reproduce(args.out, scale=args.scale, seed=args.seed, config=args.config,
+                        progress=not args.no_progress)
+    print(summary_table(metrics))
+    print(f"report: {metrics['report_path']}")
+    failed = [n for n, s in metrics["stages"].items() if s.get("status") == "failed"]
+    return 1 if failed else 0

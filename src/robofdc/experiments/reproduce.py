@@ -1,0 +1,973 @@
+"""``robofdc reproduce``: the paper's whole pipeline, end to end, and its report.
+
+Stages (each one timed; a progress bar on stderr for every long one)::
+
+    simulate  (Fig. 2)       normal vs faulty closed-loop run
+    diagnosis (Figs. 3-7)    simulation -> VSO/HVSO/NHVSO/ANHVSO -> residual energies
+                             -> SVM + baselines (Table 3), split by run; the same data
+                             set is scored again with the other split (SVM only)
+    control   (Figs. 8-11)   VSC, BVSC, FBVSC, MFBVSC, AMFBVSC under the three faults,
+                             with the ANHVSO (and the network the diagnosis trained)
+    detection (beyond)       detection delay, false alarms, isolation, fault estimate
+                             (``robofdc.detection``; reported as missing when absent)
+    report                   metrics.json, report.html, figures/, config.toml
+
+Outputs of ``reproduce(out_dir)``::
+
+    out_dir/report.html          self-contained (figures embedded, inline CSS)
+    out_dir/metrics.json         every number of the report; ``run_info`` holds what
+                                 differs between identical runs (wall times, peak
+                                 memory, versions, commit, dates)
+    out_dir/figures/fig02_*.png .. fig11_*.png (+ extra_residuals_HVSO.png)
+    out_dir/config.toml          the complete configuration used (all sections)
+    out_dir/dataset.parquet      the diagnosis data set (when [diagnosis] save_dataset)
+    out_dir/diagnosis/, control/ the stages' own outputs
+
+Everything is built in a temporary sibling directory ``.<name>.partial-*`` and renamed
+to ``out_dir`` at the very end, so an interrupted or failed run leaves no half-written
+report, and a previous report at ``out_dir`` is replaced only by a complete one.
+Left-over ``.<name>.partial-*`` directories of killed runs are removed by the next run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import platform
+import re
+import resource
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import traceback
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from robofdc.errors import bad
+
+#: Names of the figures of the report, paper figure -> file name in ``figures/``.
+FIGURE_FILES: dict[str, str] = {
+    "fig02": "fig02_normal_vs_faulty.png",
+    "fig03": "fig03_residuals_VSO.png",
+    "fig04": "fig04_residuals_NHVSO.png",
+    "fig05": "fig05_residuals_ANHVSO.png",
+    "extra_hvso": "extra_residuals_HVSO.png",
+    "fig06": "fig06_residual_energies.png",
+    "fig07": "fig07_confusion_matrices.png",
+    "fig08": "fig08_position_tracking.png",
+    "fig09": "fig09_actuator_position_difference.png",
+    "fig10": "fig10_sensor_position_difference.png",
+    "fig11": "fig11_actuator-sensor_position_difference.png",
+}
+#: Where each figure comes from: stage output file -> report figure.
+_STAGE_FIGURES: dict[str, tuple[str, str]] = {
+    "fig03": ("diagnosis", "residuals_VSO.png"),
+    "fig04": ("diagnosis", "residuals_NHVSO.png"),
+    "fig05": ("diagnosis", "residuals_ANHVSO.png"),
+    "extra_hvso": ("diagnosis", "residuals_HVSO.png"),
+    "fig06": ("diagnosis", "energies.png"),
+    "fig07": ("diagnosis", "confusion.png"),
+    "fig08": ("control", "fig08_position_tracking.png"),
+    "fig09": ("control", "fig09_actuator_position_difference.png"),
+    "fig10": ("control", "fig10_sensor_position_difference.png"),
+    "fig11": ("control", "fig11_actuator-sensor_position_difference.png"),
+}
+#: Keys whose values are wall times: moved from the stage metrics into ``run_info``.
+TIMING_KEYS: frozenset[str] = frozenset({"timings_s", "svm_fit_s", "svm_predict_s", "fit_s",
+                                         "predict_s"})
+#: Packages whose versions the report records.
+VERSION_PACKAGES: tuple[str, ...] = ("robofdc", "numpy", "scipy", "pin", "numba",
+                                     "scikit-learn", "matplotlib", "pyarrow", "tqdm")
+#: Tolerance (percentage points) beyond which an accuracy is listed as a difference.
+ACCURACY_TOLERANCE_PP = 2.0
+#: Factor beyond which an FTC deviation is listed as a difference from the paper's.
+FTC_TOLERANCE_FACTOR = 2.0
+
+
+@dataclass(frozen=True)
+class ScalePlan:
+    """What one scale runs.
+
+    Attributes
+    ----------
+    name : str
+    samples : int
+        Diagnosis samples (windows) in all, a multiple of 4 (paper: 2,000,000).
+    split : {"run", "random"}
+        Split of the headline Table 3 (the other split is scored too, SVM only).
+    kernel : {"linear", "rbf"}
+        SVM kernel.
+    other_split : bool
+        Also score the data set with the other split.
+    control_duration_s : float or None
+        Simulated time of each control run, s (None: ``[simulation] duration_s``).
+    detection_joints : tuple of int or None
+        Joints of the detection stage's fault runs (None: ``[diagnosis] fault_joints``).
+    detection_calibration_runs : int
+        Fault-free runs that calibrate the detector.
+    overrides : dict
+        Section -> key -> value applied *under* the user's configuration (a key the
+        configuration file sets wins).
+    """
+
+    name: str
+    samples: int
+    split: str = "run"
+    kernel: str = "linear"
+    other_split: bool = True
+    control_duration_s: float | None = None
+    detection_joints: tuple[int, ...] | None = None
+    detection_calibration_runs: int = 4
+    overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+
+
+def _scales() -> dict[str, ScalePlan]:
+    from robofdc.experiments.diagnose import PAPER_SAMPLES, QUICK_SAMPLES
+    return {
+        # `make run`: the stage owners' quick sizes, with the network trained on fewer
+        # fault-free runs and only the CART baseline (k-NN and the MLP dominate the
+        # time at this size); `--scale paper` runs every baseline
+        "quick": ScalePlan("quick", QUICK_SAMPLES, overrides={
+            "diagnosis": {"nn_train_runs": 4, "baselines": ["cart"]},
+        }),
+        # the paper's data-set size (1.5 M train / 0.5 M test)
+        "paper": ScalePlan("paper", PAPER_SAMPLES),
+        # a few seconds of work, for tests and smoke checks only (not a result)
+        "smoke": ScalePlan("smoke", 800, detection_joints=(2,), detection_calibration_runs=2,
+                           overrides={
+            "simulation": {"duration_s": 1.5},
+            "diagnosis": {"onset_min_s": 0.9, "onset_max_s": 1.2, "min_runs_per_class": 2,
+                          "nn_train_runs": 2, "baselines": ["cart"],
+                          "baseline_train_samples": 0, "chunk_runs": 16},
+            "fault": {"onset_s": 0.9},
+        }),
+    }
+
+
+#: Scale names accepted by :func:`reproduce` and the CLI.
+SCALES: tuple[str, ...] = ("quick", "paper", "smoke")
+
+
+def scale_plan(scale: str | ScalePlan) -> ScalePlan:
+    """The :class:`ScalePlan` of a scale name (or the plan itself)."""
+    if isinstance(scale, ScalePlan):
+        return scale
+    plans = _scales()
+    if scale not in plans:
+        raise bad("--scale", f"one of {list(plans)}", scale)
+    return plans[scale]
+
+
+def config_schema() -> dict[str, type]:
+    """Every section ``robofdc reproduce`` accepts: scenario, observers, diagnosis, control."""
+    from robofdc.config import SCENARIO_SECTIONS
+    from robofdc.experiments import control as ctl_exp
+    from robofdc.experiments import diagnose as diag_exp
+    from robofdc.observers import CONFIG_SECTIONS as OBS_SECTIONS
+    return {**SCENARIO_SECTIONS, **OBS_SECTIONS, **diag_exp.CONFIG_SECTIONS,
+            **ctl_exp.CONFIG_SECTIONS}
+
+
+def load_config(config: str | Path | None, plan: ScalePlan, seed: int):
+    """Scenario and sections: defaults < scale plan < configuration file < ``seed``."""
+    from robofdc.config import build_sections, read_toml, scenario_from_sections
+    doc: dict[str, Any] = read_toml(config) if config is not None else {}
+    for sec, values in plan.overrides.items():
+        table = dict(values)
+        if isinstance(doc.get(sec), Mapping):
+            table.update(doc[sec])
+        doc[sec] = table
+    sim = dict(doc.get("simulation", {})) if isinstance(doc.get("simulation", {}), Mapping) else {}
+    sim["seed"] = seed
+    doc["simulation"] = sim
+    sections = build_sections(doc, config_schema())
+    return scenario_from_sections(sections), sections
+
+
+# --- progress ---------------------------------------------------------------------------
+
+class _Progress:
+    """tqdm bars and one-line stage messages on stderr (or nothing)."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled
+        self.bar = None
+
+    def say(self, msg: str) -> None:
+        if self.enabled:
+            self.close()
+            sys.stderr.write(f"reproduce: {msg}\n")
+            sys.stderr.flush()
+
+    def open(self, total: int, desc: str, unit: str) -> None:
+        self.close()
+        if self.enabled:
+            from tqdm import tqdm
+            self.bar = tqdm(total=total, desc=desc, unit=unit, leave=False, file=sys.stderr,
+                            dynamic_ncols=True, mininterval=0.5)
+
+    def update_to(self, n: int) -> None:
+        if self.bar is not None:
+            self.bar.update(max(0, n - self.bar.n))
+
+    def total(self, total: int) -> None:
+        if self.bar is not None and self.bar.total != total:
+            self.bar.total = total
+            self.bar.refresh()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+# --- run information (what differs between identical runs) -----------------------------
+
+def _peak_rss_mib() -> float:
+    """Peak resident set size of this process (and waited-for children), MiB."""
+    own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    kib = max(own, kids)
+    return kib / 1024.0 if sys.platform != "darwin" else kib / 2**20
+
+
+def package_versions() -> dict[str, str]:
+    """Installed versions of :data:`VERSION_PACKAGES` ("not installed" where missing)."""
+    from importlib import metadata
+    out = {}
+    for name in VERSION_PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def git_commit(path: str | Path | None = None) -> str:
+    """The commit of the git checkout holding this package ("unknown" outside one).
+
+    A ``+dirty`` suffix marks uncommitted changes to tracked files.
+    """
+    where = Path(path) if path is not None else Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=where, capture_output=True,
+                              text=True, timeout=10)
+        if head.returncode != 0:
+            return "unknown"
+        commit = head.stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=where, capture_output=True, text=True, timeout=10)
+        return commit + ("+dirty" if dirty.returncode == 0 and dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def split_timings(obj: Any) -> tuple[Any, Any]:
+    """Separate the wall-time entries (:data:`TIMING_KEYS`) from a metrics tree.
+
+    Returns
+    -------
+    rest : same structure without the timing keys
+    timings : nested dict of the removed entries (None when there were none)
+    """
+    if isinstance(obj, Mapping):
+        rest, times = {}, {}
+        for k, v in obj.items():
+            if k in TIMING_KEYS:
+                times[k] = v
+                continue
+            r, t = split_timings(v)
+            rest[k] = r
+            if t is not None:
+                times[k] = t
+        return rest, (times or None)
+    return obj, None
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, Mapping):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        from robofdc.config import as_dict
+        return _jsonable(as_dict(obj))
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+# --- output directory -------------------------------------------------------------------
+
+def _clean_stale(final: Path) -> None:
+    """Remove ``.<name>.partial-*`` / ``.<name>.old-*`` left by killed runs."""
+    for p in final.parent.glob(f".{final.name}.partial-*"):
+        shutil.rmtree(p, ignore_errors=True)
+    for p in final.parent.glob(f".{final.name}.old-*"):
+        shutil.rmtree(p, ignore_errors=True)
+
+
+def _commit_dir(tmp: Path, final: Path) -> None:
+    """Rename ``tmp`` to ``final``, replacing a previous ``final`` only once ``tmp`` is whole."""
+    old = None
+    if final.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{final.name}.old-", dir=final.parent))
+        os.rmdir(old)
+        os.replace(final, old)
+    try:
+        os.replace(tmp, final)
+    except BaseException:
+        if old is not None and not final.exists():
+            os.replace(old, final)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+# --- stages -----------------------------------------------------------------------------
+
+def _stage_simulate(scenario, work: Path, prog: _Progress) -> dict:
+    """Fig. 2: one normal and one faulty run (same noise) of the scenario's fault."""
+    from robofdc.experiments.simulate import plot_normal_vs_faulty, run_scenario
+    f = scenario.fault
+    if f.kind == "none":
+        f = dataclasses.replace(f, kind="actuator")
+    n = scenario.simulation.n_steps
+    prog.open(2 * n, "simulate (Fig. 2)", "tick")
+    # two runs each: robofdc.sim.simulate refuses a batch of one (read-only broadcast
+    # state); run 0 of both batches has the same noise, so they differ by the fault only
+    normal = run_scenario(scenario, fault=dataclasses.replace(f, kind="none"), runs=2,
+                          progress=prog.update_to)
+    faulty = run_scenario(scenario, fault=f, runs=2, progress=lambda k: prog.update_to(n + k))
+    prog.close()
+    joints = ",".join(map(str, f.joint))
+    plot_normal_vs_faulty(normal, faulty, work / "figures" / FIGURE_FILES["fig02"],
+                          f"PUMA 560: normal vs {f.kind} fault on joint(s) {joints} at "
+                          f"{f.onset_s:g} s (paper Fig. 2)")
+    after = normal.t >= f.onset_s
+    dq = np.abs(faulty.q[0, after] - normal.q[0, after])
+    dtau = np.abs(faulty.tau[0, after] - normal.tau[0, after])
+    return {"fault": {"kind": f.kind, "joint": list(f.joint), "actuator_Nm": f.actuator_Nm,
+                      "sensor_deg": f.sensor_deg, "onset_s": f.onset_s},
+            "max_position_difference_rad": dq.max(axis=0).tolist(),
+            "max_torque_difference_Nm": dtau.max(axis=0).tolist()}
+
+
+def _read_dataset(path: Path) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
+    import pyarrow.parquet as pq
+
+    from robofdc.experiments.diagnose import OBSERVERS
+    from robofdc.features import FEATURE_NAMES
+    table = pq.read_table(path)
+    names = set(table.column_names)
+    label = table.column("label").to_numpy().astype(np.int8)
+    run = table.column("run").to_numpy().astype(np.int64)
+    feats = {}
+    for obs in OBSERVERS:
+        cols = [f"{obs}.{f}" for f in FEATURE_NAMES]
+        if all(c in names for c in cols):
+            feats[obs] = np.stack([table.column(c).to_numpy() for c in cols], axis=1)
+    return feats, label, run
+
+
+def _stage_diagnosis(scenario, sections, plan: ScalePlan, seed: int, work: Path,
+                     prog: _Progress) -> tuple[dict, dict | None, Any]:
+    from robofdc.experiments.diagnose import default_observers, run_diagnosis
+    settings = sections["diagnosis"]
+    gains = sections.get("observers")
+    captured: dict[str, Any] = {}
+
+    def factory(nominal, y, tau, dt):
+        obs = default_observers(nominal, y, tau, dt, gains)
+        captured["network"] = getattr(obs.get("ANHVSO"), "network", None)
+        return obs
+
+    prog.open(1, f"diagnosis ({plan.samples} samples)", "run")
+    pat = re.compile(r"runs (\d+)/(\d+)")
+
+    def on_msg(msg: str) -> None:
+        m = pat.search(msg)
+        if m:
+            prog.total(int(m.group(2)))
+            prog.update_to(int(m.group(1)))
+        elif prog.bar is not None:
+            prog.bar.set_postfix_str(msg[:60], refresh=True)
+
+    out = work / "diagnosis"
+    metrics = run_diagnosis(scenario, settings, samples=plan.samples, split=plan.split,
+                            kernel=plan.kernel, seed=seed, out_dir=out, progress=on_msg,
+                            observer_factory=factory, gains=gains)
+    prog.close()
+    other = None
+    if plan.other_split:
+        other = _score_other_split(out / "dataset.parquet", settings, plan, seed, prog)
+    return metrics, other, captured.get("network")
+
+
+def _score_other_split(dataset: Path, settings, plan: ScalePlan, seed: int,
+                       prog: _Progress) -> dict:
+    """Score the same data set with the split the headline table did not use (SVM only)."""
+    from robofdc.experiments.diagnose import SPLITS, evaluate, split_indices
+    split = next(s for s in SPLITS if s != plan.split)
+    if not dataset.is_file():
+        return {"split": split, "skipped": "no dataset.parquet ([diagnosis] save_dataset = false)"}
+    prog.say(f"diagnosis: scoring the same data set with the {split} split (SVM only)")
+    feats, label, run = _read_dataset(dataset)
+    run_class = np.zeros(int(run.max()) + 1, dtype=np.int8)
+    np.maximum.at(run_class, run, label)
+    train, test = split_indices(label, run, run_class, split, settings.test_fraction, seed)
+    quiet = dataclasses.replace(settings, baselines=())
+    res = evaluate(feats, label, train, test, quiet, plan.kernel, seed)
+    return {"split": split, "kernel": plan.kernel, "train_samples": int(train.size),
+            "test_samples": int(test.size),
+            "runs_in_both": int(np.intersect1d(np.unique(run[train]),
+                                               np.unique(run[test])).size),
+            "observers": res}
+
+
+def _stage_control(scenario, sections, plan: ScalePlan, seed: int, network, work: Path,
+                   prog: _Progress) -> dict:
+    from robofdc.control.registry import CONTROLLERS
+    from robofdc.experiments.control import FAULTS, run_control_experiment
+    names = list(CONTROLLERS)
+    dur = plan.control_duration_s or scenario.simulation.duration_s
+    n_steps = int(round(dur * scenario.simulation.rate_hz))
+    prog.open(n_steps * len(names), "control (5 controllers)", "tick")
+    done: dict[str, int] = {}
+
+    def on_tick(name: str, k: int) -> None:
+        done[name] = k
+        prog.update_to(sum(done.values()))
+
+    res = run_control_experiment(scenario, sections["control"], controllers=names,
+                                 faults=FAULTS, duration=plan.control_duration_s, seed=seed,
+                                 out_dir=work / "control", progress=on_tick, network=network,
+                                 observer_gains=sections.get("observers"))
+    prog.close()
+    return res
+
+
+#: Detector settings of the detection stage (see :func:`detection_experiment`).
+DETECTION_QUANTILE = 0.999
+DETECTION_SETTLE_S = 0.2
+DETECTION_HOP_S = 0.005
+
+
+def detection_experiment(scenario, settings, *, seed: int, network=None, observer_gains=None,
+                         fault_joints: tuple[int, ...] | None = None, calibration_runs: int = 4,
+                         normal_runs: int = 2, quantile: float = DETECTION_QUANTILE,
+                         settle_s: float = DETECTION_SETTLE_S, hop_s: float = DETECTION_HOP_S,
+                         progress: Callable[[int, int], None] | None = None) -> dict:
+    """Threshold detection with the ANHVSO residuals, scored per fault class.
+
+    Uses the primitives of :mod:`robofdc.detection` (calibration, per-run metrics,
+    magnitude error of the fault estimate ``Theta_hat``, ROC). Runs: ``calibration_runs``
+    fault-free runs set the reference energies and the threshold (their own noise);
+    then one run per (fault class, joint in ``fault_joints``) with the scenario's
+    magnitudes (positive sign) and an onset drawn uniformly in the diagnosis range
+    ``[onset_min_s, onset_max_s]``, plus ``normal_runs`` fault-free test runs. All runs
+    use the baseline controller of the diagnosis data set; the observer runs offline.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    settings : DiagnosisSettings
+        Window length, warm-up, onset range, fault joints.
+    seed : int
+    network : TorqueNetwork, optional
+        The network the diagnosis trained (None: ANHVSO on the nominal model alone).
+    observer_gains : ObserverGains, optional
+    fault_joints : tuple of int, optional
+        Default ``settings.fault_joints``.
+    calibration_runs, normal_runs : int
+    quantile : float
+        Threshold quantile of the fault-free statistic.
+    settle_s : float
+        Time after the onset left out of isolation and magnitude estimation, s.
+    hop_s : float
+        Distance between window starts, s (the delay's resolution).
+    progress : callable, optional
+        ``progress(done, total)`` in simulated batches.
+
+    Returns
+    -------
+    dict
+        ``{"settings": ..., "threshold": h, "per_class": {class: {...}},
+        "normal": {...}, "roc": {class: {"auc": a, "fpr": [...], "tpr": [...]}}}``;
+        delays in s, false alarms in 1/s and as a fraction, magnitude errors in N*m.
+    """
+    from robofdc import detection as det
+    from robofdc.experiments.diagnose import _simulate, _sub_seed
+    from robofdc.experiments.simulate import baseline_controller, build_models
+    from robofdc.faults import FaultSpec
+    from robofdc.observers import observer_bank
+    from robofdc.sim import run_observer
+
+    sim = scenario.simulation
+    dt = sim.dt
+    window, _, warm = settings.ticks(sim.rate_hz)
+    hop = max(1, int(round(hop_s * sim.rate_hz)))
+    settle = int(round(settle_s * sim.rate_hz))
+    joints = tuple(fault_joints or settings.fault_joints)
+    plant, nominal = build_models(scenario)
+    controller = baseline_controller(scenario, nominal)
+    obs = observer_bank(nominal, network, observer_gains)["ANHVSO"]
+    f0 = scenario.fault
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 11]))
+    kinds = ("actuator", "sensor", "actuator-sensor")
+    specs = [FaultSpec(kind=k, joint=(j,), actuator_Nm=abs(f0.actuator_Nm),
+                       sensor_deg=abs(f0.sensor_deg),
+                       onset_s=float(rng.uniform(settings.onset_min_s, settings.onset_max_s)))
+             for k in kinds for j in joints]
+    specs += [FaultSpec(kind="none", onset_s=0.0)] * normal_runs
+    total = 2
+    done = 0
+
+    def tick():
+        nonlocal done
+        done += 1
+        if progress is not None:
+            progress(done, total)
+
+    def residuals(run_specs, key):
+        res = _simulate(scenario, run_specs, _sub_seed(seed, 12, key), plant, controller)
+        out = run_observer(obs, res.y, res.tau_meas, dt)
+        tick()
+        return out
+
+    cal_out = residuals([FaultSpec(kind="none", onset_s=0.0)] * calibration_runs, 0)
+    cal_w = det.window_energies(cal_out.position_residual, cal_out.torque_residual, window,
+                                hop, warm)
+    cal = det.calibrate(cal_w.energy, quantile)
+    del cal_out
+    out = residuals(specs, 1)
+    w = det.window_energies(out.position_residual, out.torque_residual, window, hop, warm)
+    faulty = np.asarray([s.kind != "none" for s in specs])
+    onset_tick = np.asarray([int(np.ceil(s.onset_s / dt - 1e-9)) if s.kind != "none"
+                             else sim.n_steps for s in specs])
+    rm = det.run_metrics(w, cal, onset_tick, faulty, dt, settle)
+    joint = np.asarray([s.joint[0] if s.kind != "none" else 0 for s in specs])
+    act = np.asarray([s.actuator_Nm if s.kind in ("actuator", "actuator-sensor") else 0.0
+                      for s in specs])
+    err, err_corr = det.magnitude_error(out.fault, joint, act, onset_tick, warm, settle)
+
+    def fin(x):
+        x = np.asarray(x, dtype=float)
+        x = x[np.isfinite(x)]
+        return None if x.size == 0 else float(x.mean())
+
+    def fmed(x):
+        x = np.asarray(x, dtype=float)
+        x = x[np.isfinite(x)]
+        return None if x.size == 0 else float(np.median(x))
+
+    per_class: dict[str, Any] = {}
+    roc: dict[str, Any] = {}
+    kind_of = np.asarray([s.kind for s in specs])
+    for k in kinds:
+        m = kind_of == k
+        entry = {
+            "runs": int(m.sum()),
+            "detection_rate": float(rm.detected[m].mean()),
+            "detection_delay_median_s": fmed(rm.delay_s[m]),
+            "detection_delay_mean_s": fin(rm.delay_s[m]),
+            "detection_delay_max_s": (None if not np.isfinite(rm.delay_s[m]).any()
+                                      else float(np.nanmax(rm.delay_s[m]))),
+            "false_alarm_fraction_before_onset": fin(rm.false_alarm_fraction[m]),
+            "isolation_accuracy": float(np.mean(rm.isolated_joint[m] == joint[m])),
+            "isolated_joint": rm.isolated_joint[m].astype(int).tolist(),
+            "true_joint": joint[m].astype(int).tolist(),
+        }
+        if k != "sensor":
+            entry["magnitude_error_mean_Nm"] = fin(err[m])
+            entry["magnitude_abs_error_mean_Nm"] = fin(np.abs(err[m]))
+            entry["magnitude_error_bias_corrected_mean_Nm"] = fin(err_corr[m])
+            entry["magnitude_abs_error_bias_corrected_mean_Nm"] = fin(np.abs(err_corr[m]))
+            entry["true_magnitude_Nm"] = abs(f0.actuator_Nm)
+        per_class[k] = entry
+        fpr, tpr, _, auc = det.roc_from_histograms(rm.hist_normal, rm.hist_fault[m])
+        roc[k] = {"auc": None if not np.isfinite(auc) else auc,
+                  "fpr": [float(v) for v in fpr], "tpr": [float(v) for v in tpr]}
+    nm = ~faulty
+    normal = {"runs": int(nm.sum()) + calibration_runs,
+              "false_alarm_fraction": fin(rm.false_alarm_fraction[nm]),
+              "false_alarms_per_s": fin(rm.false_alarms_per_s[nm]),
+              "false_alarm_fraction_all_normal_windows": float(
+                  np.nansum(rm.false_alarm_fraction * rm.normal_windows)
+                  / max(1, rm.normal_windows.sum()))}
+    return {"observer": "ANHVSO" + ("" if network is not None else " (no torque network)"),
+            "settings": {"quantile": quantile, "window_ticks": window, "hop_ticks": hop,
+                         "warmup_ticks": warm, "settle_s": settle_s, "dt_s": dt,
+                         "calibration_runs": calibration_runs, "fault_joints": list(joints),
+                         "onset_range_s": [settings.onset_min_s, settings.onset_max_s]},
+            "threshold": float(cal.threshold),
+            "per_class": per_class, "normal": normal, "roc": roc}
+
+
+def _stage_detection(scenario, sections, plan, seed, network, work, prog) -> dict:
+    """Beyond-the-paper measures from :mod:`robofdc.detection` (missing if it is absent)."""
+    import importlib
+    importlib.import_module("robofdc.detection")
+    prog.open(2, "detection (ANHVSO threshold detector)", "batch")
+    res = detection_experiment(scenario, sections["diagnosis"], seed=seed, network=network,
+                               observer_gains=sections.get("observers"),
+                               fault_joints=plan.detection_joints,
+                               calibration_runs=plan.detection_calibration_runs,
+                               progress=lambda d, t: prog.update_to(d))
+    prog.close()
+    return res
+
+
+class _Missing(Exception):
+    """A stage cannot run in this checkout (its module is absent)."""
+
+
+# --- comparison with the paper ----------------------------------------------------------
+
+def compare_with_paper(metrics: Mapping[str, Any]) -> tuple[dict, list[str]]:
+    """Our numbers against the quoted ones: a comparison block and plain-text differences.
+
+    Every statement is derived from ``metrics`` (the stage results) and the quoted
+    values of :mod:`robofdc.report.paper`; none is written in advance.
+
+    Returns
+    -------
+    comparison : dict
+        ``table3`` (observer -> class -> {paper, ours, delta} in %), ``ftc`` (fault ->
+        controller -> max deviation, rad, and the paper's value) and ``ftc_order``.
+    differences : list of str
+    """
+    from robofdc.report import paper
+    comp: dict[str, Any] = {}
+    diffs: list[str] = []
+    diag = metrics.get("diagnosis")
+    stages = metrics.get("stages", {})
+    for name, st in stages.items():
+        if st.get("status") != "ok":
+            diffs.append(f"Stage '{name}' is {st.get('status')}: {st.get('reason', '')}; "
+                         "its part of the comparison is absent from this report.")
+    if diag:
+        plan = metrics.get("plan", {})
+        ds = diag.get("dataset", {})
+        if diag.get("samples") != 2_000_000:
+            diffs.append(f"Data-set size: {diag.get('samples')} samples "
+                         f"({ds.get('train_samples')} train / {ds.get('test_samples')} test) "
+                         f"at the '{plan.get('name')}' scale, against the paper's 2,000,000 "
+                         "(1,500,000 / 500,000); run --scale paper for the paper's size.")
+        if diag.get("split") == "run":
+            diffs.append("Split: Table 3 here is split by run (no run in both train and test: "
+                         f"{ds.get('runs_in_both')} shared runs); the paper's random split of "
+                         "overlapping windows puts neighbouring windows of one run on both "
+                         "sides, which inflates test accuracy.")
+        obs = diag.get("observers", {})
+        t3: dict[str, Any] = {}
+        for n, ref in paper.TABLE3.items():
+            if n not in obs:
+                continue
+            t3[n] = {}
+            for r in paper.ROWS:
+                acc = obs[n]["accuracy"].get(r)
+                ours = float("nan") if acc is None else 100.0 * acc
+                t3[n][r] = {"paper": ref[r], "ours": ours, "delta": ours - ref[r]}
+            d = t3[n]["average"]["delta"]
+            if abs(d) > ACCURACY_TOLERANCE_PP:  # False for NaN (a class without samples)
+                worst = max(paper.ROWS[:4], key=lambda r: np.nan_to_num(abs(t3[n][r]["delta"])))
+                diffs.append(f"Table 3, SVM + {n}: average {t3[n]['average']['ours']:.1f} % vs "
+                             f"the paper's {ref['average']:.1f} % ({d:+.1f} points); largest "
+                             f"gap on the {worst} class ({t3[n][worst]['ours']:.1f} % vs "
+                             f"{ref[worst]:.1f} %).")
+            if not obs[n].get("svm_converged", True):
+                diffs.append(f"The SVM of {n} did not converge (solver iteration limit); "
+                             "its accuracy may be below what the features allow.")
+        comp["table3"] = t3
+        if len(t3) >= 2:
+            ours_rank = sorted(t3, key=lambda n: -t3[n]["average"]["ours"])
+            paper_rank = sorted(t3, key=lambda n: -t3[n]["average"]["paper"])
+            comp["table3_ranking"] = {"ours": ours_rank, "paper": paper_rank}
+            if ours_rank != paper_rank:
+                diffs.append("Observer ranking by average accuracy: ours "
+                             f"{' > '.join(ours_rank)}, the paper's {' > '.join(paper_rank)}.")
+        alt = metrics.get("diagnosis_other_split") or {}
+        if alt.get("observers") and "ANHVSO" in alt["observers"] and "ANHVSO" in obs:
+            a_alt = 100.0 * alt["observers"]["ANHVSO"]["accuracy"]["average"]
+            a_main = 100.0 * obs["ANHVSO"]["accuracy"]["average"]
+            comp["split_effect_anhvso_pp"] = a_alt - a_main
+            diffs.append(f"Split effect, SVM + ANHVSO: {a_main:.1f} % split by "
+                         f"{diag.get('split')}, {a_alt:.1f} % split {alt.get('split')} "
+                         f"({a_alt - a_main:+.1f} points) on the same data set.")
+    ctl = metrics.get("control")
+    if ctl:
+        m = ctl["metrics"]
+        ftc: dict[str, Any] = {}
+        order: dict[str, Any] = {}
+        for f, ref in paper.FTC_DEVIATION_RAD.items():
+            per = {n: m[n][f]["at_fault_joint"]["max_position_difference_rad"]
+                   for n in m if f in m[n]}
+            if not per:
+                continue
+            ftc[f] = {"paper_AMFBVSC_rad": ref, "ours_max_rad": per}
+            if "AMFBVSC" in per:
+                ratio = per["AMFBVSC"] / ref
+                ftc[f]["ratio_ours_to_paper"] = ratio
+                if not (1 / FTC_TOLERANCE_FACTOR <= ratio <= FTC_TOLERANCE_FACTOR):
+                    diffs.append(f"Fig. {paper.FTC_FIGURE[f]} ({f} fault): AMFBVSC max deviation "
+                                 f"{1e3 * per['AMFBVSC']:.3f}e-3 rad vs the paper's about "
+                                 f"{1e3 * ref:.2f}e-3 rad ({ratio:.2g} x).")
+            shown = [c for c in paper.FTC_ORDER_CLAIM if c in per]
+            if len(shown) >= 2:
+                ours = sorted(shown, key=lambda c: per[c])
+                holds = ours == list(shown)
+                order[f] = {"order_ours": ours, "claim_holds": holds}
+                if not holds:
+                    diffs.append(f"Fig. {paper.FTC_FIGURE[f]} ({f} fault): the paper has "
+                                 f"{' < '.join(shown)} by deviation; ours is "
+                                 f"{' < '.join(ours)} ("
+                                 + ", ".join(f"{c} {1e3 * per[c]:.3f}e-3 rad" for c in ours) + ").")
+            bad_runs = [n for n in m if f in m[n] and not m[n][f].get("finite", True)]
+            if bad_runs:
+                diffs.append(f"{f} fault: non-finite states with {', '.join(bad_runs)}.")
+        comp["ftc"] = ftc
+        comp["ftc_order"] = order
+        obs_note = ctl.get("meta", {}).get("observer", "")
+        if "no torque network" in obs_note:
+            diffs.append("Control: the ANHVSO in the loop ran without the trained torque "
+                         "network (the diagnosis stage did not provide one).")
+    det = metrics.get("detection") or {}
+    fa = (det.get("normal") or {}).get("false_alarm_fraction")
+    q = (det.get("settings") or {}).get("quantile")
+    if fa is not None and q is not None and fa > 10 * (1 - q):
+        comp["detection_calibration_ok"] = False
+        diffs.append(f"Detection (beyond the paper): fault-free test windows alarm {100 * fa:.1f} % "
+                     f"of the time against the {100 * (1 - q):.2g} % the threshold was calibrated "
+                     f"for on {det['settings'].get('calibration_runs')} fault-free runs: the "
+                     "calibration does not cover the run-to-run variation of the residual "
+                     "energies, so the detection rates and delays at this threshold are not "
+                     "meaningful; the ROC AUC does not depend on the threshold.")
+    for stage in ("diagnosis", "control", "detection"):
+        notes = (metrics.get(stage) or {}).get("notes")
+        if isinstance(notes, str):
+            notes = [notes]
+        for note in notes or []:
+            diffs.append(f"{stage}: {note}")
+    return comp, diffs
+
+
+# --- the pipeline -----------------------------------------------------------------------
+
+def reproduce(out_dir: str | Path, *, scale: str | ScalePlan = "quick", seed: int = 0,
+              config: str | Path | None = None, progress: bool = True) -> dict:
+    """Run the paper's pipeline end to end and write its report.
+
+    Parameters
+    ----------
+    out_dir : path
+        Directory of the report; replaced as a whole, only once the new one is
+        complete (see the module docstring for its content).
+    scale : {"quick", "paper", "smoke"} or ScalePlan
+        ``"quick"``: the stage owners' quick defaults (40,000 diagnosis samples, 3 s
+        control runs); ``"paper"``: 2,000,000 samples as in the paper; ``"smoke"``: a
+        few seconds of work for tests (not a result).
+    seed : int
+        Seed of every random draw (overrides ``[simulation] seed``).
+    config : path, optional
+        TOML configuration: scenario sections, ``[observers]``, ``[diagnosis]``,
+        ``[control]`` (``robofdc config`` lists the keys). Its keys win over the scale's.
+    progress : bool
+        Progress bars (tqdm) and stage messages on stderr.
+
+    Returns
+    -------
+    dict
+        The content of ``metrics.json``: ``plan``, ``stages`` (status per stage),
+        ``simulation``, ``diagnosis``, ``diagnosis_other_split``, ``control``,
+        ``detection``, ``comparison``, ``differences``, ``paper`` (quoted values),
+        ``config_toml`` and ``run_info`` (wall time per stage, peak RSS, versions,
+        commit: everything that differs between two runs with the same seed), plus
+        ``report_path``.
+
+    Raises
+    ------
+    ConfigError
+        Bad scale, seed, configuration or output path (before any computation).
+    """
+    from robofdc.config import to_toml
+    from robofdc.params import check_int
+    from robofdc.report import html as report_html
+    from robofdc.report import paper
+
+    t_start = time.perf_counter()
+    started = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+    plan = scale_plan(scale)
+    seed = check_int("--seed", seed, low=0, high=2**32 - 1)
+    final = Path(out_dir).absolute()
+    if final.exists() and not final.is_dir():
+        raise bad("--out", "a directory", str(out_dir))
+    scenario, sections = load_config(config, plan, seed)
+    from robofdc.experiments.diagnose import check_samples, check_time_base
+    check_samples(plan.samples)
+    check_time_base(scenario, sections["diagnosis"])
+    toml = to_toml(sections)
+
+    prog = _Progress(progress)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    _clean_stale(final)
+    work = Path(tempfile.mkdtemp(prefix=f".{final.name}.partial-", dir=final.parent))
+    try:
+        (work / "figures").mkdir()
+        (work / "config.toml").write_text(toml)
+        stages: dict[str, dict] = {}
+        wall: dict[str, float] = {}
+        result: dict[str, Any] = {}
+        network = None
+
+        def stage(name: str, fn: Callable[[], Any]) -> Any:
+            t = time.perf_counter()
+            prog.say(f"stage {name} ...")
+            try:
+                value = fn()
+                stages[name] = {"status": "ok"}
+            except (ImportError, _Missing) as exc:
+                value = None
+                stages[name] = {"status": "missing", "reason": f"{exc}"}
+                prog.say(f"stage {name} missing: {exc}")
+            except (KeyboardInterrupt, SystemExit):
+                raise
+            except Exception as exc:  # a failed stage is reported, not hidden
+                value = None
+                first = (str(exc).strip().splitlines() or [""])[0][:300]
+                stages[name] = {"status": "failed",
+                                "reason": f"{exc.__class__.__name__}: {first}",
+                                "traceback": traceback.format_exc(limit=6)}
+                prog.say(f"stage {name} FAILED: {exc.__class__.__name__}: {exc}")
+            finally:
+                prog.close()
+            wall[name] = time.perf_counter() - t
+            return value
+
+        result["simulation"] = stage("simulate", lambda: _stage_simulate(scenario, work, prog))
+        diag = stage("diagnosis", lambda: _stage_diagnosis(scenario, sections, plan, seed,
+                                                           work, prog))
+        timings: dict[str, Any] = {}
+        if diag is not None:
+            d_metrics, d_other, network = diag
+            result["diagnosis"], timings["diagnosis"] = split_timings(d_metrics)
+            if d_other is not None:
+                result["diagnosis_other_split"], timings["diagnosis_other_split"] = \
+                    split_timings(d_other)
+            ds = work / "diagnosis" / "dataset.parquet"
+            if ds.is_file():
+                os.replace(ds, work / "dataset.parquet")
+        ctl = stage("control", lambda: _stage_control(scenario, sections, plan, seed, network,
+                                                      work, prog))
+        if ctl is not None:
+            result["control"] = ctl
+        det = stage("detection", lambda: _stage_detection(scenario, sections, plan, seed,
+                                                          network, work, prog))
+        if det is not None:
+            result["detection"], timings["detection"] = split_timings(_jsonable(det))
+
+        t = time.perf_counter()
+        prog.say("stage report ...")
+        figures: dict[str, Path] = {FIGURE_FILES["fig02"]: work / "figures" / FIGURE_FILES["fig02"]}
+        for key, (st, src) in _STAGE_FIGURES.items():
+            p = work / st / src
+            if p.is_file():
+                dst = work / "figures" / FIGURE_FILES[key]
+                shutil.copyfile(p, dst)
+                figures[FIGURE_FILES[key]] = dst
+        metrics: dict[str, Any] = {
+            "schema": "robofdc.reproduce/1",
+            "scale": plan.name, "seed": seed,
+            "plan": _jsonable(dataclasses.asdict(plan)),
+            "stages": stages,
+            **_jsonable(result),
+            "paper": paper.as_json(),
+            "config_toml": toml,
+        }
+        metrics["comparison"], metrics["differences"] = compare_with_paper(metrics)
+        metrics["comparison"] = _jsonable(metrics["comparison"])
+        stages["report"] = {"status": "ok"}
+        wall["report"] = time.perf_counter() - t
+        run_info = {
+            "started_utc": started,
+            "stage_wall_s": wall,
+            "total_wall_s": time.perf_counter() - t_start,
+            "peak_rss_mib": _peak_rss_mib(),
+            "stage_timings_s": _jsonable(timings),
+            "versions": package_versions(),
+            "git_commit": git_commit(),
+            "python": sys.version.split()[0],
+            "platform": platform.platform(),
+            "cpu_count": os.cpu_count(),
+        }
+        metrics["run_info"] = run_info
+        report_html.write(work / "report.html", metrics, figures)
+        wall["report"] = time.perf_counter() - t
+        run_info["total_wall_s"] = time.perf_counter() - t_start
+        run_info["peak_rss_mib"] = _peak_rss_mib()
+        (work / "metrics.json").write_text(json.dumps(metrics, indent=1, allow_nan=False) + "\n")
+        _commit_dir(work, final)
+    except BaseException:
+        prog.close()
+        shutil.rmtree(work, ignore_errors=True)
+        raise
+    metrics["report_path"] = str(final / "report.html")
+    return metrics
+
+
+def summary_table(metrics: Mapping[str, Any]) -> str:
+    """Plain-text summary of a :func:`reproduce` result (the CLI prints it)."""
+    from robofdc.report import paper
+    lines = [f"robofdc reproduce: {metrics.get('scale')} scale, seed {metrics.get('seed')}"]
+    info = metrics.get("run_info", {})
+    st = metrics.get("stages", {})
+    lines.append("stages: " + ", ".join(
+        f"{n} {s.get('status')} ({info.get('stage_wall_s', {}).get(n, float('nan')):.1f} s)"
+        for n, s in st.items()))
+    diag = metrics.get("diagnosis")
+    if diag:
+        lines.append(f"Table 3, SVM accuracy %, split by {diag.get('split')} "
+                     f"({diag.get('samples')} samples): ours / paper")
+        obs = diag["observers"]
+        names = [n for n in ("ANHVSO", "NHVSO", "HVSO", "VSO") if n in obs]
+        lines.append(f"  {'class':<16}" + "".join(f"{n:>16}" for n in names))
+        for r in paper.ROWS:
+            cells = []
+            for n in names:
+                acc = obs[n]["accuracy"].get(r)
+                ours = float("nan") if acc is None else 100 * acc
+                ref = paper.TABLE3.get(n, {}).get(r)
+                cells.append(f"{ours:>8.1f} / {'-' if ref is None else f'{ref:.1f}':>5}")
+            lines.append(f"  {r:<16}" + "".join(f"{c:>16}" for c in cells))
+    ctl = metrics.get("control")
+    if ctl:
+        m = ctl["metrics"]
+        faults = list(paper.FTC_DEVIATION_RAD)
+        lines.append("FTC max |q_faulty - q_normal| on the faulty joint, 1e-3 rad "
+                     "(paper, AMFBVSC: " + ", ".join(
+                         f"{f} {1e3 * v:.2f}" for f, v in paper.FTC_DEVIATION_RAD.items()) + ")")
+        lines.append(f"  {'controller':<10}" + "".join(f"{f:>17}" for f in faults))
+        for n in m:
+            lines.append(f"  {n:<10}" + "".join(
+                f"{1e3 * m[n][f]['at_fault_joint']['max_position_difference_rad']:>17.3f}"
+                if f in m[n] else f"{'-':>17}" for f in faults))
+    for n, s in st.items():
+        if s.get("status") != "ok":
+            lines.append(f"MISSING/FAILED stage {n}: {s.get('reason', '')}")
+    lines.append(f"total {info.get('total_wall_s', float('nan')):.1f} s, peak RSS "
+                 f"{info.get('peak_rss_mib', float('nan')):.0f} MiB")
+    return "\n".join(lines)

@@ -1,0 +1,116 @@
+"""Pieces of robofdc.experiments.reproduce that need no simulation."""
+
+import json
+
+import pytest
+
+from robofdc.errors import ConfigError
+from robofdc.experiments import reproduce as rp
+
+
+def test_scale_plans():
+    from robofdc.experiments.diagnose import PAPER_SAMPLES, QUICK_SAMPLES
+    assert rp.scale_plan("paper").samples == PAPER_SAMPLES == 2_000_000
+    assert rp.scale_plan("quick").samples == QUICK_SAMPLES
+    with pytest.raises(ConfigError, match="--scale"):
+        rp.scale_plan("huge")
+
+
+def test_config_precedence(tmp_path):
+    """defaults < scale plan < configuration file < seed argument."""
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[simulation]\nseed = 5\nduration_s = 2.5\n[diagnosis]\nnn_train_runs = 3\n")
+    plan = rp.scale_plan("smoke")
+    scenario, sections = rp.load_config(cfg, plan, seed=7)
+    assert scenario.simulation.seed == 7
+    assert scenario.simulation.duration_s == 2.5            # file wins over the plan
+    assert sections["diagnosis"].nn_train_runs == 3         # file wins over the plan
+    assert sections["diagnosis"].min_runs_per_class == 2    # plan, file silent
+    assert {"observers", "diagnosis", "control"} <= set(sections)
+
+
+def test_unknown_config_key_refused(tmp_path):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[diagnosis]\nno_such_key = 1\n")
+    with pytest.raises(ConfigError):
+        rp.load_config(cfg, rp.scale_plan("quick"), seed=0)
+
+
+def test_split_timings_moves_wall_times_only():
+    m = {"samples": 4, "timings_s": {"a": 1.0},
+         "observers": {"VSO": {"accuracy": {"normal": 1.0}, "svm_fit_s": 2.0,
+                               "baselines": {"knn": {"fit_s": 3.0, "predict_s": 4.0,
+                                                     "accuracy": {}}}}},
+         "dataset": {"dt_s": 0.001}}
+    rest, times = rp.split_timings(m)
+    assert rest == {"samples": 4, "observers": {"VSO": {"accuracy": {"normal": 1.0},
+                                                        "baselines": {"knn": {"accuracy": {}}}}},
+                    "dataset": {"dt_s": 0.001}}
+    assert times == {"timings_s": {"a": 1.0},
+                     "observers": {"VSO": {"svm_fit_s": 2.0,
+                                           "baselines": {"knn": {"fit_s": 3.0, "predict_s": 4.0}}}}}
+
+
+def test_compare_with_paper_derives_differences(metrics):
+    comp, diffs = rp.compare_with_paper(metrics)
+    t3 = comp["table3"]["ANHVSO"]["average"]
+    assert t3["paper"] == 98.7 and t3["ours"] == pytest.approx(88.5)
+    assert any("Table 3, SVM + ANHVSO" in d and "-10.2 points" in d for d in diffs)
+    assert any("Stage 'detection' is missing" in d for d in diffs)
+    assert any("Split: Table 3 here is split by run" in d for d in diffs)
+    # stand-in FTC: AMFBVSC 1e-4 < FBVSC 3e-4 < BVSC 4e-4, the paper's order holds
+    assert comp["ftc_order"]["actuator"] == {"order_ours": ["AMFBVSC", "FBVSC", "BVSC"],
+                                             "claim_holds": True}
+    assert comp["ftc"]["sensor"]["ratio_ours_to_paper"] == pytest.approx(0.1)
+    assert any("Fig. 10 (sensor fault)" in d for d in diffs)
+    json.dumps(comp)
+
+
+def test_compare_reports_a_broken_claim(metrics):
+    m = metrics["control"]["metrics"]
+    m["AMFBVSC"]["actuator"]["at_fault_joint"]["max_position_difference_rad"] = 1.0
+    comp, diffs = rp.compare_with_paper(metrics)
+    assert comp["ftc_order"]["actuator"]["claim_holds"] is False
+    assert any("Fig. 9 (actuator fault): the paper has AMFBVSC < FBVSC < BVSC" in d
+               for d in diffs)
+
+
+def test_commit_dir_replaces_only_whole(tmp_path):
+    final = tmp_path / "out"
+    final.mkdir()
+    (final / "old.txt").write_text("old")
+    tmp = tmp_path / ".out.partial-x"
+    tmp.mkdir()
+    (tmp / "new.txt").write_text("new")
+    rp._commit_dir(tmp, final)
+    assert sorted(p.name for p in final.iterdir()) == ["new.txt"]
+    assert not tmp.exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["out"]
+
+
+def test_stale_partials_removed(tmp_path):
+    final = tmp_path / "out"
+    for name in (".out.partial-abc", ".out.old-def", ".other.partial-x"):
+        (tmp_path / name).mkdir()
+    rp._clean_stale(final)
+    assert [p.name for p in tmp_path.iterdir()] == [".other.partial-x"]
+
+
+def test_bad_arguments_write_nothing(tmp_path):
+    f = tmp_path / "file"
+    f.write_text("x")
+    with pytest.raises(ConfigError, match="--out"):
+        rp.reproduce(f, scale="smoke", progress=False)
+    with pytest.raises(ConfigError, match="--seed"):
+        rp.reproduce(tmp_path / "o", scale="smoke", seed=-1, progress=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+
+
+def test_git_commit_outside_a_checkout(tmp_path):
+    assert rp.git_commit(tmp_path) == "unknown"
+
+
+def test_versions_recorded():
+    v = rp.package_versions()
+    assert set(rp.VERSION_PACKAGES) == set(v)
+    assert v["numpy"] != "not installed"
