@@ -63,3 +63,20 @@ def test_sensor_offset_compensated_by_amfbvsc(result):
     b = np.deg2rad(0.015)
     assert m["BVSC"]["sensor"]["at_fault_joint"]["max_position_difference_rad"] > 0.8 * b
     assert m["AMFBVSC"]["sensor"]["at_fault_joint"]["max_position_difference_rad"] < 0.5 * b
+
+
+def test_observer_network_trained_per_controller_on_other_noise(result, tmp_path):
+    # default: no network; with train_network the controllers that read the ANHVSO get
+    # a network trained on fault-free runs of themselves, noise from another seed
+    meta = json.loads((result[1] / "control_run.json").read_text())
+    assert meta["observer_per_controller"]["VSC"] == "ANHVSO (no torque network)"
+    from robofdc.control.gains import ControlSettings
+    s = Scenario()
+    s = dataclasses.replace(s, fault=dataclasses.replace(s.fault, onset_s=0.6))
+    res = run_control_experiment(s, ControlSettings(train_network=True),
+                                 controllers=["VSC", "BVSC"], faults=["actuator"],
+                                 duration=0.8, seed=1, transient_s=0.5)
+    per = res["meta"]["observer_per_controller"]
+    assert "trained on fault-free runs of this controller (seed 1001" in per["VSC"]
+    assert per["BVSC"] == "ANHVSO (no torque network)"
+    assert all(m["finite"] for m in res["metrics"]["VSC"].values())

@@ -23,7 +23,7 @@ def test_every_field_has_unit_and_doc(cls):
     (BacksteppingGains, "zeta1_per_s"), (BacksteppingGains, "k1_per_s"),
     (BacksteppingGains, "mu1_rad_s3"), (FuzzyPIDGains, "e_gain"),
     (FuzzyPIDGains, "pi_gain_per_s"), (AdaptiveGains, "e_scale_rad"),
-    (ObserverFeedbackGains, "fault_cutoff_hz"),
+    (ObserverFeedbackGains, "fault_cutoff_hz"), (ObserverFeedbackGains, "jump_hold_s"),
 ])
 def test_negative_gain_refused(cls, field):
     with pytest.raises(ConfigError) as exc:
@@ -57,3 +57,13 @@ def test_settings_build_parts():
     assert s.backstepping().zeta1_per_s == 7.0
     assert s.fuzzy().e_gain == 3.0
     assert s.adaptive().d_max == 2.0
+
+
+def test_network_training_settings():
+    # the training noise must never be the test noise
+    with pytest.raises(ConfigError, match="network_seed_offset"):
+        ControlSettings(network_seed_offset=0)
+    with pytest.raises(ConfigError, match="network_train_runs"):
+        ControlSettings(network_train_runs=0)
+    with pytest.raises(ConfigError, match="train_network"):
+        ControlSettings(train_network=1)

@@ -113,6 +113,44 @@ def test_sensor_offset_jump_is_estimated_and_removed(models):
     assert np.all(s_n.offset == 0.0)
 
 
+def test_compensation_adds_the_observer_network(models):
+    # Theta_hat is what nominal model + network leave unexplained: the compensated
+    # disturbance is Theta_hat + tau_nn(x1_hat, x2_hat)
+    from robofdc.observers import TorqueNetwork
+    _, nom = models
+    q = np.array([[0.1, 0.7, -3.0, 0.2, 0.5, 0.1]])
+    z = TorqueNetwork.zeros(6)
+    net = TorqueNetwork(*z.arrays()[:6], np.full(6, 2.0), *z.arrays()[7:])  # tau_nn = 2 N*m
+    og = ObserverFeedbackGains(compensate_fault=True, fault_highpass_hz=0.0)
+    plain, with_net = MFBVSC(nom, observer=og), MFBVSC(nom, observer=og, network=net)
+    _, t0 = plain.step(plain.init(q, _ref(q[0]), DT), q, _ref(q[0]), _est(1, fault=1.0), DT)
+    _, t1 = with_net.step(with_net.init(q, _ref(q[0]), DT), q, _ref(q[0]), _est(1, fault=1.0), DT)
+    np.testing.assert_allclose(t0 - t1, 2.0 * lowpass_alpha(50.0, DT), atol=1e-12)
+    with pytest.raises(ConfigError, match="real-time"):
+        RealTimeLoop(with_net, None, DT, q[0], np.zeros(6))
+
+
+def test_fault_compensation_frozen_after_a_sensor_jump(models):
+    # the observer's re-convergence onto a shifted measurement is no torque: after a
+    # detected jump the compensation keeps its value for jump_hold_s, then follows again
+    _, nom = models
+    q = np.array([[0.1, 0.7, -3.0, 0.2, 0.5, 0.1]])
+    og = ObserverFeedbackGains(compensate_fault=True, fault_highpass_hz=0.0, jump_hold_s=0.003)
+    c = MFBVSC(nom, observer=og)
+    st = c.init(q, _ref(q[0]), DT)
+    st, _ = c.step(st, q, _ref(q[0]), _est(1, fault=1.0), DT)
+    y = q.copy()
+    y[0, 1] += np.deg2rad(0.015)
+    st_j, _ = c.step(st, y, _ref(q[0]), _est(1, fault=5.0), DT)
+    np.testing.assert_array_equal(st_j.theta_f, st.theta_f)
+    assert np.all(st_j.hold == 2.0)
+    for _ in range(2):
+        st_j, _ = c.step(st_j, y, _ref(q[0]), _est(1, fault=5.0), DT)
+    np.testing.assert_array_equal(st_j.theta_f, st.theta_f)
+    st_j, _ = c.step(st_j, y, _ref(q[0]), _est(1, fault=5.0), DT)
+    assert np.all(st_j.theta_f > st.theta_f)
+
+
 def test_adaptive_factor_range_and_minimum_on_surface():
     g = AdaptiveGains()
     fz = adaptive_fuzzy(g)

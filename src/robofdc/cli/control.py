@@ -17,7 +17,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--onset", type=float, help="fault onset, s")
     p.add_argument("--duration", type=float, help="simulated time per run, s")
     p.add_argument("--seed", type=int, help="noise seed")
-    p.add_argument("--network", type=Path, help="trained ANHVSO torque network (.npz)")
+    p.add_argument("--network", type=Path, help="trained ANHVSO torque network (.npz); given, it "
+                   "replaces the per-controller training ([control] train_network)")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.set_defaults(func=run)
 
@@ -45,6 +46,10 @@ def run(args: argparse.Namespace) -> int:
             network = TorqueNetwork.load(args.network)
         except (OSError, ValueError, KeyError) as exc:
             raise bad("--network", "a TorqueNetwork file", f"{args.network} ({exc.__class__.__name__})") from None
+    settings = sections["control"]
+    if network is not None:
+        import dataclasses
+        settings = dataclasses.replace(settings, train_network=False)
     total = scenario.simulation.n_steps * len(controllers)
     update, close = progress_bar(total, "control")
     done = {}
@@ -54,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
         update(sum(done.values()))
 
     try:
-        res = run_control_experiment(scenario, sections["control"], controllers=controllers,
+        res = run_control_experiment(scenario, settings, controllers=controllers,
                                      faults=faults, out_dir=args.out, progress=progress,
                                      network=network, observer_gains=sections["observers"])
     finally:

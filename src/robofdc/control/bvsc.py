@@ -50,8 +50,8 @@ from robofdc.trajectory import Reference
 
 # indices into the gain vector ``g`` of the kernels
 G_DT, G_K1, G_K2, G_Z1, G_Z2, G_Z3, G_MU1, G_MU2, G_ALPHA_V, G_E, G_DE, G_U, G_KI, \
-    G_PILIM, G_ALPHA_TH, G_JUMP, G_AD_E, G_AD_DE, G_ALPHA_HP = range(19)
-N_GAINS = 19
+    G_PILIM, G_ALPHA_TH, G_JUMP, G_AD_E, G_AD_DE, G_ALPHA_HP, G_HOLD = range(20)
+N_GAINS = 20
 # indices into the flag vector
 F_FUZZY, F_ADAPT, F_OBS_VEL, F_COMP, F_SENSOR = range(5)
 N_FLAGS = 5
@@ -71,6 +71,8 @@ class BVSCState(NamedTuple):
     theta_f : low-pass filtered fault estimate, N*m
     theta_s : its slow low-pass (the part the surface integral already rejects), N*m
     offset : estimated sensor offset, rad
+    hold : ticks left during which the fault compensation is frozen (after a detected
+        sensor jump, whose observer transient is not a torque), -
     """
 
     y_prev: np.ndarray
@@ -82,6 +84,7 @@ class BVSCState(NamedTuple):
     theta_f: np.ndarray
     theta_s: np.ndarray
     offset: np.ndarray
+    hold: np.ndarray
 
 
 @nb.njit(cache=True, inline="always")
@@ -91,8 +94,8 @@ def _sgn(x):
 
 @nb.njit(cache=True)
 def bvsc_core(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr,
-              y_prev, v_meas, v_hat, s1, a, u_pi, theta_f, theta_s, offset, g, flags,
-              o_y_prev, o_vm, o_v, o_s1, o_a, o_upi, o_thf, o_ths, o_off, tau):
+              y_prev, v_meas, v_hat, s1, a, u_pi, theta_f, theta_s, offset, hold, g, flags,
+              o_y_prev, o_vm, o_v, o_s1, o_a, o_upi, o_thf, o_ths, o_off, o_hold, tau):
     """One tick of the backstepping family for one robot (all arrays of shape (n,)).
 
     Parameters
@@ -125,6 +128,14 @@ def bvsc_core(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr,
     vel = np.empty(n)
     acc = np.empty(n)
     extra = np.empty(n)
+    # a sensor jump on any joint: the observer re-converges onto the shifted
+    # measurement and its fault estimate (M_nom Delta, coupled through M) carries a
+    # transient that is no torque; the compensation is frozen for G_HOLD ticks
+    jump = False
+    if flags[F_SENSOR] != 0:
+        for i in range(n):
+            if abs(y[i] - y_prev[i] - dt * v_meas[i]) > g[G_JUMP]:
+                jump = True
     for i in range(n):
         off = offset[i]
         if flags[F_SENSOR] != 0:
@@ -167,9 +178,13 @@ def bvsc_core(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr,
             uf = upd + upi
         thf = theta_f[i]
         ths = theta_s[i]
+        hd = g[G_HOLD] if jump else hold[i]
         if flags[F_COMP] != 0:
-            thf = thf + g[G_ALPHA_TH] * (theta[i] - thf)
-            ths = ths + g[G_ALPHA_HP] * (thf - ths)
+            if hd > 0.0:
+                hd -= 1.0
+            else:
+                thf = thf + g[G_ALPHA_TH] * (theta[i] - thf)
+                ths = ths + g[G_ALPHA_HP] * (thf - ths)
             uf -= thf - ths
         pos[i] = yc
         vel[i] = v
@@ -184,6 +199,7 @@ def bvsc_core(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr,
         o_thf[i] = thf
         o_ths[i] = ths
         o_off[i] = off
+        o_hold[i] = hd
     dyn.inverse_dynamics(p, pos, vel, acc, tau)
     for i in range(n):
         tau[i] += extra[i]
@@ -191,14 +207,28 @@ def bvsc_core(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr,
 
 @nb.njit(cache=True, parallel=True)
 def bvsc_batch(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr,
-               y_prev, v_meas, v_hat, s1, a, u_pi, theta_f, theta_s, offset, g, flags,
-               o_y_prev, o_vm, o_v, o_s1, o_a, o_upi, o_thf, o_ths, o_off, tau):
+               y_prev, v_meas, v_hat, s1, a, u_pi, theta_f, theta_s, offset, hold, g, flags,
+               o_y_prev, o_vm, o_v, o_s1, o_a, o_upi, o_thf, o_ths, o_off, o_hold, tau):
     """:func:`bvsc_core` for each row of (n_runs, n) arrays."""
     for r in nb.prange(y.shape[0]):
         bvsc_core(p, fz_pd, fz_ad, y[r], x2[r], theta[r], qr[r], qdr[r], qddr[r],
                   y_prev[r], v_meas[r], v_hat[r], s1[r], a[r], u_pi[r], theta_f[r], theta_s[r],
-                  offset[r], g, flags, o_y_prev[r], o_vm[r], o_v[r], o_s1[r], o_a[r], o_upi[r],
-                  o_thf[r], o_ths[r], o_off[r], tau[r])
+                  offset[r], hold[r], g, flags, o_y_prev[r], o_vm[r], o_v[r], o_s1[r], o_a[r],
+                  o_upi[r], o_thf[r], o_ths[r], o_off[r], o_hold[r], tau[r])
+
+
+def lumped_disturbance(est: ObserverOutput, network) -> np.ndarray:
+    """The torque the nominal model misses, as the feedback observer estimates it, N*m.
+
+    ``Theta_hat`` (``est.fault``) is what the observer's model -- nominal model plus
+    torque network -- does not explain; with a network the compensated disturbance is
+    ``Theta_hat + tau_nn(x1_hat, x2_hat)`` (the network's friction and mass error, at
+    the observer's estimates, as in the observer's own drift). Without one it is
+    ``Theta_hat``.
+    """
+    if network is None:
+        return est.fault
+    return est.fault + network(est.position, est.velocity)
 
 
 def lowpass_alpha(cutoff_hz: float, dt: float) -> float:
@@ -299,6 +329,7 @@ class BVSC:
         g[G_ALPHA_HP] = lowpass_alpha(o.fault_highpass_hz, dt) if o.fault_highpass_hz > 0 else 0.0
         g[G_JUMP] = o.jump_threshold_rad
         g[G_AD_E], g[G_AD_DE] = ad.e_scale_rad, ad.e_dot_scale_rad_s
+        g[G_HOLD] = float(round(o.jump_hold_s / dt))
         return g
 
     def init(self, y0: np.ndarray, ref0: Reference, dt: float) -> BVSCState:
@@ -317,7 +348,7 @@ class BVSC:
         z = np.zeros_like(y0)
         v0 = np.ascontiguousarray(np.broadcast_to(ref0.qd, y0.shape), dtype=float)
         return BVSCState(y0.copy(), v0.copy(), v0.copy(), z, z.copy(), z.copy(), z.copy(),
-                         z.copy(), z.copy())
+                         z.copy(), z.copy(), z.copy())
 
     def step(self, state: BVSCState, y: np.ndarray, ref: Reference,
              est: ObserverOutput | None, dt: float) -> tuple[BVSCState, np.ndarray]:
@@ -348,15 +379,16 @@ class BVSC:
                 raise bad(f"{self.name} feedback", "an observer output (simulate(..., "
                           "feedback='ANHVSO'))", None)
             x2 = np.ascontiguousarray(est.velocity, dtype=float)
-            theta = np.ascontiguousarray(est.fault, dtype=float)
+            theta = np.ascontiguousarray(lumped_disturbance(est, getattr(self, "network", None))
+                                         if self.flags()[F_COMP] else est.fault, dtype=float)
         else:
             x2 = theta = y
         qr, qdr, qddr = (np.ascontiguousarray(np.broadcast_to(x, shape), dtype=float)
                          for x in ref)
-        out = [np.empty(shape) for _ in range(10)]
+        out = [np.empty(shape) for _ in range(len(BVSCState._fields) + 1)]
         bvsc_batch(self.model.params, self._fz[0], self._fz[1], y, x2, theta, qr, qdr, qddr,
                    *state, self.gain_vector(dt), self.flags(), *out)
-        return BVSCState(*out[:9]), out[9]
+        return BVSCState(*out[:-1]), out[-1]
 
 
 class RealTimeLoop:
@@ -391,6 +423,9 @@ class RealTimeLoop:
                  qd_ref0: np.ndarray) -> None:
         if not isinstance(controller, BVSC):
             raise bad("controller", "a BVSC-family controller", type(controller).__name__)
+        if getattr(controller, "network", None) is not None and controller.flags()[F_COMP]:
+            raise bad("controller", "no torque network in the fault compensation (not "
+                      "compiled into the real-time tick)", "a network")
         y0 = np.ascontiguousarray(y0, dtype=float).reshape(1, -1)
         ref0 = Reference(y0[0], np.asarray(qd_ref0, dtype=float), np.zeros(y0.shape[1]))
         self.controller = controller
@@ -447,8 +482,8 @@ def _make_tick(p, fz_pd, fz_ad, g, flags, kind, use_nn, use_fz, gv, po, net, fzo
             theta_buf[i] = th[i]
             x2_buf[i] = x2[i]
         bvsc_core(p, fz_pd, fz_ad, y, x2_buf, theta_buf, qr, qdr, qddr,
-                  c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], g, flags,
-                  c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], tau)
+                  c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], g, flags,
+                  c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], tau)
         tq = tau if use_cmd else tau_obs
         _observer_advance(kind, use_nn, use_fz, gv, po, net, fzo, *ostate, y, tq, dt, tmp)
 

@@ -116,12 +116,14 @@ class ObserverFeedbackGains:
     sensor_offset_estimation: bool = param(True, "-", "estimate a sensor offset from its onset jump")
     jump_threshold_rad: float = param(1.5e-4, "rad",
                                       "one-step innovation above which a jump is a sensor offset")
+    jump_hold_s: float = param(0.0, "s", "after a detected sensor jump, the fault compensation "
+                               "is frozen this long (the observer's re-convergence is no torque)")
 
     def __post_init__(self) -> None:
         for name in ("compensate_fault", "use_observer_velocity", "sensor_offset_estimation"):
             set_field(self, name, check_bool(name, getattr(self, name)))
         _positive(self, ("fault_cutoff_hz", "jump_threshold_rad"))
-        _positive(self, ("fault_highpass_hz",), zero_ok=True)
+        _positive(self, ("fault_highpass_hz", "jump_hold_s"), zero_ok=True)
         if self.fault_highpass_hz >= self.fault_cutoff_hz:
             raise bad("fault_highpass_hz", f"a number < fault_cutoff_hz = {self.fault_cutoff_hz:g}",
                       self.fault_highpass_hz)
@@ -175,6 +177,13 @@ class ControlSettings:
     use_observer_velocity: bool = param(False, "-", "MFBVSC/AMFBVSC velocity from the observer")
     sensor_offset_estimation: bool = param(True, "-", "MFBVSC/AMFBVSC sensor-offset estimation")
     jump_threshold_rad: float = param(1.5e-4, "rad", "sensor-offset jump threshold")
+    jump_hold_s: float = param(0.0, "s", "MFBVSC/AMFBVSC: fault compensation frozen this long "
+                               "after a detected sensor jump")
+    train_network: bool = param(False, "-", "control experiment: train the ANHVSO torque network on "
+                                "fault-free runs of each controller that reads the observer "
+                                "(seed = test seed + network_seed_offset); false: the given network")
+    network_train_runs: int = param(2, "-", "fault-free training runs per controller (train_network)")
+    network_seed_offset: int = param(1000, "-", "training seed minus test seed (>= 1: never the test noise)")
     adapt_e_scale_rad: float = param(2e-3, "rad", "AMFBVSC tuning error scale")
     adapt_e_dot_scale_rad_s: float = param(2e-2, "rad/s", "AMFBVSC tuning error-rate scale")
     adapt_d_min: float = param(0.2, "-", "AMFBVSC smallest gain factor")
@@ -183,6 +192,11 @@ class ControlSettings:
     def __post_init__(self) -> None:
         set_field(self, "vsc_compensate_fault",
                   check_bool("vsc_compensate_fault", self.vsc_compensate_fault))
+        set_field(self, "train_network", check_bool("train_network", self.train_network))
+        set_field(self, "network_train_runs",
+                  check_int("network_train_runs", self.network_train_runs, low=1, high=64))
+        set_field(self, "network_seed_offset",
+                  check_int("network_seed_offset", self.network_seed_offset, low=1))
         # build every part once so that a bad value fails here, named as in the file
         self.vsc(), self.backstepping(), self.fuzzy(), self.observer(), self.adaptive()
 
@@ -209,7 +223,8 @@ class ControlSettings:
                       fault_highpass_hz=self.fault_highpass_hz,
                       use_observer_velocity=self.use_observer_velocity,
                       sensor_offset_estimation=self.sensor_offset_estimation,
-                      jump_threshold_rad=self.jump_threshold_rad)
+                      jump_threshold_rad=self.jump_threshold_rad,
+                      jump_hold_s=self.jump_hold_s)
 
     def adaptive(self) -> AdaptiveGains:
         return _named(AdaptiveGains, e_scale_rad=self.adapt_e_scale_rad,

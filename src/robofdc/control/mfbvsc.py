@@ -3,7 +3,9 @@
 ``U_MFBVSC = U_VSC + U_B + U_PID-fuzzy + U_O``. Here the observer enters three ways:
 
 * fault compensation: ``tau -= LPF(Theta_hat)`` (the ``alpha^-1 Theta_hat_ANHVSO``
-  term of Eq. 56, in torque units), first-order low-pass at ``fault_cutoff_hz``;
+  term of Eq. 56, in torque units; ``Theta_hat + tau_nn`` with the observer's torque
+  network), first-order low-pass at ``fault_cutoff_hz``; optionally frozen for
+  ``jump_hold_s`` after a detected sensor jump;
 * observer feedback ``U_O``: the surfaces use the observer's velocity ``x2_hat``
   instead of the differentiated measurement;
 * sensor offset: a sensor fault is a step of ``y`` that no motion explains. The
@@ -36,10 +38,15 @@ class MFBVSC(FBVSC):
     fuzzy : FuzzyPIDGains
     observer : ObserverFeedbackGains
         Use of the feedback observer's output (``est`` of ``step``, required).
+    network : TorqueNetwork, optional
+        The feedback ANHVSO's torque network: the compensated torque is
+        ``Theta_hat + tau_nn(x1_hat, x2_hat)`` (see
+        :func:`~robofdc.control.bvsc.lumped_disturbance`).
     """
 
     name: str = "MFBVSC"
     observer: ObserverFeedbackGains = field(default_factory=ObserverFeedbackGains)
+    network: object = None
 
     _observer = True
 

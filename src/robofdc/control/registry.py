@@ -29,18 +29,24 @@ def parse_controllers(names: str | list[str] | tuple[str, ...], what: str = "--c
     return tuple(items)
 
 
-def make_controller(name: str, nominal: RobotModel, settings: ControlSettings | None = None):
-    """Build controller ``name`` on the nominal model with the ``[control]`` gains."""
+def make_controller(name: str, nominal: RobotModel, settings: ControlSettings | None = None,
+                    network=None):
+    """Build controller ``name`` on the nominal model with the ``[control]`` gains.
+
+    ``network`` is the feedback ANHVSO's torque network (VSC, MFBVSC, AMFBVSC add its
+    output to the compensated fault estimate); the others ignore it.
+    """
     s = settings or ControlSettings()
     if name not in CONTROLLERS:
         raise bad("controller", f"one of {list(CONTROLLERS)}", name)
     if name == "VSC":
-        return VSC(nominal, s.vsc(), s.vsc_compensate_fault, s.fault_cutoff_hz)
+        return VSC(nominal, s.vsc(), s.vsc_compensate_fault, s.fault_cutoff_hz, network=network)
     kw = {"gains": s.backstepping()}
     if name in ("FBVSC", "MFBVSC", "AMFBVSC"):
         kw["fuzzy"] = s.fuzzy()
     if name in ("MFBVSC", "AMFBVSC"):
         kw["observer"] = s.observer()
+        kw["network"] = network
     if name == "AMFBVSC":
         kw["adaptive"] = s.adaptive()
     return CONTROLLERS[name](nominal, **kw)

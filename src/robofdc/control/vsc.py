@@ -27,7 +27,7 @@ import numba as nb
 import numpy as np
 
 from robofdc import dynamics as dyn
-from robofdc.control.bvsc import lowpass_alpha
+from robofdc.control.bvsc import lowpass_alpha, lumped_disturbance
 from robofdc.control.gains import VSCGains
 from robofdc.errors import bad
 from robofdc.robots import RobotModel
@@ -94,6 +94,11 @@ class VSC:
         Subtract the feedback observer's fault estimate (if the loop has one).
     fault_cutoff_hz : float
         Low-pass cut-off on the fault estimate, Hz.
+    network : TorqueNetwork, optional
+        The torque network of the feedback ANHVSO. The observer's fault estimate is
+        what the nominal model *plus network* does not explain, so the compensated
+        torque is ``Theta_hat + tau_nn(x1_hat, x2_hat)``: without the network term the
+        friction the network learnt would no longer be compensated at all.
     """
 
     model: RobotModel
@@ -101,6 +106,7 @@ class VSC:
     compensate_fault: bool = True
     fault_cutoff_hz: float = 50.0
     name: str = "VSC"
+    network: object = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.gains, VSCGains):
@@ -120,7 +126,8 @@ class VSC:
         y = np.ascontiguousarray(y, dtype=float)
         shape = y.shape
         use = bool(self.compensate_fault and est is not None)
-        theta = np.ascontiguousarray(est.fault, dtype=float) if use else y
+        theta = np.ascontiguousarray(lumped_disturbance(est, self.network), dtype=float) \
+            if use else y
         qr, qdr, qddr = (np.ascontiguousarray(np.broadcast_to(x, shape), dtype=float)
                          for x in ref)
         g = self.gains

@@ -36,7 +36,8 @@ from pathlib import Path
 import numpy as np
 
 from robofdc.control.gains import ControlSettings
-from robofdc.control.registry import CONTROLLERS, make_controller, parse_controllers
+from robofdc.control.registry import (CONTROLLERS, NEEDS_OBSERVER, make_controller,
+                                      parse_controllers)
 from robofdc.errors import bad
 from robofdc.faults import FaultBatch
 from robofdc.io import atomic_outputs
@@ -119,8 +120,14 @@ def run_control_experiment(scenario: Scenario, settings: ControlSettings | None 
     progress : callable, optional
         ``progress(controller, ticks_done)``.
     network : TorqueNetwork, optional
-        Trained torque network of the ANHVSO; without one the ANHVSO runs on the
-        nominal model alone.
+        Torque network of the ANHVSO for the controllers that do not get their own:
+        with ``settings.train_network`` (default) every controller that reads the
+        observer (VSC with ``vsc_compensate_fault``, MFBVSC / AMFBVSC with
+        ``compensate_fault`` or ``use_observer_velocity``) gets a network trained on
+        fault-free runs of itself (:func:`train_network_for`, seed ``seed +
+        network_seed_offset``); a network trained on the computed-torque baseline is
+        measured to be wrong under these controllers (docs/method-control.md). Without
+        any, the ANHVSO runs on the nominal model alone.
     observer_gains : ObserverGains, optional
         ANHVSO gains.
     transient_s : float
@@ -164,20 +171,36 @@ def run_control_experiment(scenario: Scenario, settings: ControlSettings | None 
     # normal reference of faulty run r is therefore run r of an all-normal batch, so that
     # faulty and normal runs differ by the fault alone (their noise is identical)
     normal_batch = FaultBatch.from_specs([specs[0]] * len(specs), plant.n_joints)
-    observer = observer_bank(nominal, network, observer_gains)["ANHVSO"]
+    plain = observer_bank(nominal, None, observer_gains)["ANHVSO"]
+    given = observer_bank(nominal, network, observer_gains)["ANHVSO"]
     dt, n_steps = sim.dt, sim.n_steps
     metrics: dict = {}
     runs: dict = {}
+    networks: dict = {}
+    train_seed = sim.seed + settings.network_seed_offset
     for name in controllers:
-        ctl = make_controller(name, nominal, settings)
-        kw = dict(dt=dt, n_steps=n_steps, seed=sim.seed,
-                  position_std=scenario.noise.position_std,
-                  torque_std=scenario.noise.torque_std, observers={"ANHVSO": observer},
-                  feedback="ANHVSO")
-        cb = (lambda k, _n=name: progress(_n, k // 2)) if progress is not None else None
-        res = simulate(plant, ctl, scenario.trajectory, batch, progress=cb, **kw)
-        cb = (lambda k, _n=name: progress(_n, (n_steps + k) // 2)) if progress is not None else None
-        ref = simulate(plant, ctl, scenario.trajectory, normal_batch, progress=cb, **kw)
+        kw = dict(dt=dt, n_steps=n_steps, position_std=scenario.noise.position_std,
+                  torque_std=scenario.noise.torque_std, feedback="ANHVSO")
+        trains = settings.train_network and reads_observer(name, settings)
+        parts = 3 if trains else 2
+        observer = given
+        if trains:
+            cb = (lambda k, _n=name: progress(_n, k // 3)) if progress is not None else None
+            net = train_network_for(name, plant, nominal, settings, scenario, dt, n_steps,
+                                    train_seed, plain, progress=cb)
+            networks[name] = net
+            observer = observer_bank(nominal, net, observer_gains)["ANHVSO"]
+        kw["observers"] = {"ANHVSO": observer}
+        # the compensated disturbance is Theta_hat + tau_nn: the controller gets the
+        # network of its observer
+        ctl = make_controller(name, nominal, settings, network=observer.network)
+        done = (parts - 2) * n_steps
+        cb = (lambda k, _n=name, _d=done: progress(_n, (_d + k) // parts)) if progress is not None else None
+        res = simulate(plant, ctl, scenario.trajectory, batch, progress=cb, seed=sim.seed, **kw)
+        done += n_steps
+        cb = (lambda k, _n=name, _d=done: progress(_n, (_d + k) // parts)) if progress is not None else None
+        ref = simulate(plant, ctl, scenario.trajectory, normal_batch, progress=cb, seed=sim.seed,
+                       **kw)
         metrics[name] = _metrics(res, ref, conditions, dt, transient_s, onset,
                                  chatter_cutoff_hz, scenario.fault.joint)
         runs[name] = (res, ref)
@@ -187,6 +210,11 @@ def run_control_experiment(scenario: Scenario, settings: ControlSettings | None 
             "difference_window_s": [max(onset, transient_s), sim.duration_s],
             "chatter_cutoff_hz": chatter_cutoff_hz,
             "observer": "ANHVSO" + ("" if network is not None else " (no torque network)"),
+            "observer_per_controller": {
+                n: ("ANHVSO, network trained on fault-free runs of this controller "
+                    f"(seed {train_seed}, {settings.network_train_runs} runs)" if n in networks
+                    else "ANHVSO" + ("" if network is not None else " (no torque network)"))
+                for n in controllers},
             "actuator_Nm": scenario.fault.actuator_Nm, "sensor_deg": scenario.fault.sensor_deg}
     out = {"metrics": metrics, "meta": meta}
     if out_dir is not None:
@@ -194,6 +222,42 @@ def run_control_experiment(scenario: Scenario, settings: ControlSettings | None 
     if keep_runs:
         out["runs"] = runs
     return out
+
+
+def reads_observer(name: str, settings: ControlSettings) -> bool:
+    """Whether controller ``name`` uses the ANHVSO's fault estimate or velocity."""
+    if name == "VSC":
+        return settings.vsc_compensate_fault
+    if name in NEEDS_OBSERVER:
+        return settings.compensate_fault or settings.use_observer_velocity
+    return False
+
+
+def train_network_for(name: str, plant, nominal, settings: ControlSettings, scenario: Scenario,
+                      dt: float, n_steps: int, seed: int, plain_observer, progress=None):
+    """The ANHVSO torque network trained on fault-free runs of controller ``name``.
+
+    The network must learn the friction and mass error *where the controller it serves
+    drives the arm*: trained on the computed-torque baseline's runs, the ANHVSO's
+    fault estimate on fault-free VSC / BVSC data has 1.5-2.6 N*m std on joint 1 (0.6
+    with the matched network), and 26 N*m in the compensated MFBVSC loop, where the
+    compensation drives the arm further from the training data (measured, see
+    ``docs/method-control.md``). The training runs are ``settings.network_train_runs``
+    fault-free runs of the same controller with fault compensation and observer velocity
+    off (the ANHVSO without network in the loop), with the noise of ``seed`` (distinct
+    from the test seed), trained with :func:`~robofdc.observers.train_torque_network`
+    (``stride = 8``, ``max_iter = 200``: a few seconds).
+    """
+    from robofdc.observers import train_torque_network
+    st = dataclasses.replace(settings, compensate_fault=False, vsc_compensate_fault=False,
+                             use_observer_velocity=False)
+    ctl = make_controller(name, nominal, st)
+    spec = dataclasses.replace(scenario.fault, kind="none")
+    batch = FaultBatch.from_specs([spec] * settings.network_train_runs, plant.n_joints)
+    res = simulate(plant, ctl, scenario.trajectory, batch, dt=dt, n_steps=n_steps, seed=seed,
+                   position_std=scenario.noise.position_std, torque_std=scenario.noise.torque_std,
+                   observers={"ANHVSO": plain_observer}, feedback="ANHVSO", progress=progress)
+    return train_torque_network(nominal, res.y, res.tau_meas, dt, stride=8, max_iter=200)
 
 
 def _metrics(res, ref, conditions, dt, transient_s, onset, cutoff, fault_joints) -> dict:
