@@ -22,7 +22,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=_int_arg("--seed"),
                    help="seed of every draw (default: [simulation] seed)")
     p.add_argument("--out", type=Path, default=Path("diagnose-out"),
-                   help="output directory (metrics.json, table3.txt, figures, dataset)")
+                   help="output directory (metrics.json, table3.txt, figures, dataset; "
+                   "with --load-model: predictions.parquet, predictions.csv)")
+    p.add_argument("--save-model", type=Path, metavar="PATH",
+                   help="also save the trained pipeline (observers, network, SVMs) to PATH "
+                   "(docs/models-and-logs.md)")
+    p.add_argument("--load-model", type=Path, metavar="PATH",
+                   help="classify --input with a saved model instead of training one")
+    p.add_argument("--input", type=Path, metavar="LOG",
+                   help="recorded log (.parquet or .csv: t, q1..q6 or y1..y6, tau1..tau6 or "
+                   "tau_meas1..6) to classify window by window (needs --load-model)")
+    p.add_argument("--observer", default=None,
+                   help="with --load-model: observer whose SVM predicts (default ANHVSO) "
+                   "or all")
     p.set_defaults(func=run)
 
 
@@ -44,6 +56,12 @@ def run(args: argparse.Namespace) -> int:
                                               config_schema, format_table3, run_diagnosis)
     from robofdc.params import check_choice
 
+    if args.load_model is not None or args.input is not None:
+        return _run_load_model(args)
+    if args.observer is not None:
+        raise bad("--observer", "only with --load-model", args.observer)
+    if args.save_model is not None and args.save_model.is_dir():
+        raise bad("--save-model", "a file path, not a directory", str(args.save_model))
     # Validate everything before the (long) computation.
     kernel = check_choice("--kernel", args.kernel, KERNELS)
     split = check_choice("--split", args.split, SPLITS)
@@ -60,8 +78,35 @@ def run(args: argparse.Namespace) -> int:
 
     metrics = run_diagnosis(scenario, settings, samples=samples, split=split, kernel=kernel,
                             seed=scenario.simulation.seed, out_dir=args.out, progress=say,
-                            gains=sections.get("observers"))
+                            gains=sections.get("observers"), model_path=args.save_model)
     print(format_table3(metrics))
     t = metrics["timings_s"]
     print(f"total {t['total_s']:.1f} s; outputs in {args.out}")
+    if args.save_model is not None:
+        print(f"model saved to {args.save_model}")
+    return 0
+
+
+def _run_load_model(args: argparse.Namespace) -> int:
+    """``--load-model PATH --input LOG``: classify a recording with a saved model."""
+    from robofdc.errors import bad
+    from robofdc.logs import diagnose_log
+    if args.load_model is None:
+        raise bad("--input", "--load-model PATH as well (the model that classifies it)",
+                  str(args.input))
+    if args.input is None:
+        raise bad("--load-model", "--input LOG as well (the log to classify)",
+                  str(args.load_model))
+    for flag, value in (("--config", args.config), ("--save-model", args.save_model),
+                        ("--seed", args.seed)):
+        if value is not None:
+            raise bad(flag, "no value with --load-model (the model holds its configuration)",
+                      str(value))
+    observers = None if args.observer is None else [args.observer]
+    summary = diagnose_log(args.load_model, args.input, args.out, observers)
+    for name, counts in summary["counts"].items():
+        cells = ", ".join(f"{c} {k}" for c, k in counts.items())
+        print(f"{name}: {cells} windows")
+    print(f"{summary['windows']} windows of {summary['runs']} run(s); predictions in "
+          f"{args.out}")
     return 0

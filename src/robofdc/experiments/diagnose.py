@@ -408,6 +408,8 @@ class Dataset(NamedTuple):
         Residual series of the figure runs, per observer (see :func:`_example_runs`).
     timings : dict of str -> float
         Seconds spent per stage.
+    observers : dict of str -> Observer
+        The observers the features come from (what :mod:`robofdc.persist` saves).
     """
 
     features: dict
@@ -418,6 +420,7 @@ class Dataset(NamedTuple):
     design: RunDesign
     examples: dict
     timings: dict
+    observers: dict | None = None
 
 
 def _simulate(scenario: Scenario, specs, seed: int, plant, controller):
@@ -538,7 +541,7 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
         if not np.all(np.isfinite(f)):
             raise FloatingPointError(f"observer {name} produced non-finite residuals")
     return Dataset(feats, design.label, design.run, design.start, fault_joint, design,
-                   examples, timings)
+                   examples, timings, observers)
 
 
 def _example_runs(scenario: Scenario, observers: Mapping[str, Any], res) -> dict:
@@ -576,8 +579,11 @@ def _stratified_subset(y: np.ndarray, n: int, rng: np.random.Generator) -> np.nd
 
 def evaluate(features: Mapping[str, np.ndarray], label: np.ndarray, train: np.ndarray,
              test: np.ndarray, settings: DiagnosisSettings, kernel: str, seed: int,
-             progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+             progress: Callable[[str], None] | None = None,
+             fitted: dict | None = None) -> dict[str, Any]:
     """Train the SVM (and the baselines) per observer and score them on the test set.
+
+    ``fitted``, when given, receives each observer's trained SVM pipeline by name.
 
     Returns
     -------
@@ -606,6 +612,8 @@ def evaluate(features: Mapping[str, np.ndarray], label: np.ndarray, train: np.nd
             warnings.simplefilter("always", ConvergenceWarning)
             model.fit(X_tr, y_tr)
         fit_s = time.perf_counter() - t
+        if fitted is not None:
+            fitted[name] = model
         t = time.perf_counter()
         pred = model.predict(X_te)
         entry: dict[str, Any] = {
@@ -754,7 +762,8 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
                   split: str = "run", kernel: str = "linear", seed: int = 0,
                   out_dir: str | Path | None = None,
                   progress: Callable[[str], None] | None = None,
-                  observer_factory: ObserverFactory | None = None, gains=None) -> dict:
+                  observer_factory: ObserverFactory | None = None, gains=None,
+                  model_path: str | Path | None = None) -> dict:
     """The whole diagnosis experiment; returns the metrics written to ``metrics.json``.
 
     Parameters
@@ -777,6 +786,10 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
         Replaces the paper's observers (tests); see :func:`generate_dataset`.
     gains : ObserverGains, optional
         Observer gains (``[observers]`` section).
+    model_path : path, optional
+        Also save the trained pipeline (observers, network, SVMs trained on the
+        training split) there, in the :mod:`robofdc.persist` format; committed with
+        the other outputs.
 
     Returns
     -------
@@ -794,9 +807,17 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
     train, test = split_indices(data.label, data.run, data.design.run_class, split,
                                 settings.test_fraction, seed)
     t = time.perf_counter()
-    results = evaluate(data.features, data.label, train, test, settings, kernel, seed, progress)
+    fitted: dict[str, Any] = {}
+    results = evaluate(data.features, data.label, train, test, settings, kernel, seed, progress,
+                       fitted=fitted)
     timings = dict(data.timings)
     timings["classify_s"] = time.perf_counter() - t
+    model_blob = None
+    if model_path is not None:
+        from robofdc.persist import model_from_training, model_to_bytes
+        model_blob = model_to_bytes(model_from_training(
+            scenario, settings, data.observers, fitted, data.features, data.label, train,
+            kernel, _config_toml(scenario, settings, gains)))
 
     def counts(idx):
         return {c: int(np.sum(data.label[idx] == i)) for i, c in enumerate(CLASSES)}
@@ -832,21 +853,28 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
         created = not out.exists()
         try:
             _write_outputs(out, data, results, metrics, settings, toml, samples, seed, test,
-                           timings, t, t_all)
+                           timings, t, t_all, model_path, model_blob)
         except BaseException:
             if created and out.is_dir() and not any(out.iterdir()):
                 out.rmdir()  # atomic_outputs removed the temporaries; drop our empty dir
             raise
     else:
         timings["total_s"] = time.perf_counter() - t_all
+        if model_blob is not None:
+            with atomic_outputs() as outs:
+                outs.path(model_path).write_bytes(model_blob)
     return metrics
 
 
 def _write_outputs(out: Path, data: Dataset, results: Mapping[str, Any], metrics: dict,
                    settings: DiagnosisSettings, toml: str, samples: int, seed: int,
-                   test: np.ndarray, timings: dict, t: float, t_all: float) -> None:
+                   test: np.ndarray, timings: dict, t: float, t_all: float,
+                   model_path: str | Path | None = None, model_blob: bytes | None = None
+                   ) -> None:
     """Write every output of :func:`run_diagnosis` into ``out``, all or nothing."""
     with atomic_outputs() as outs:
+        if model_blob is not None:
+            outs.path(model_path).write_bytes(model_blob)
         if settings.save_dataset:
             cols: dict[str, np.ndarray] = {
                 "run": data.run.astype(np.int32), "t_start_s": data.start * data.design.dt,

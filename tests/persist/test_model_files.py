@@ -1,0 +1,239 @@
+"""Saved diagnosis models: exact round trip, and refusal of foreign or tampered files."""
+
+import hashlib
+import io
+import json
+import pickle
+import zipfile
+
+import numpy as np
+import pytest
+
+from robofdc.cli import main
+from robofdc.config import load_scenario
+from robofdc.errors import ConfigError
+from robofdc.experiments.diagnose import (_config_toml, config_schema, evaluate,
+                                          generate_dataset, split_indices)
+from robofdc.persist import load_model, model_from_training, model_to_bytes, save_model
+from robofdc.sim import run_observer
+
+TINY = """
+[simulation]
+duration_s = 0.6
+[diagnosis]
+window_s = 0.02
+hop_s = 0.002
+warmup_s = 0.1
+onset_min_s = 0.2
+onset_max_s = 0.3
+nn_train_runs = 2
+min_runs_per_class = 3
+baselines = []
+save_dataset = false
+figures = false
+"""
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A tiny real diagnosis (the paper's four observers), its trained objects and file."""
+    d = tmp_path_factory.mktemp("model")
+    cfg = d / "tiny.toml"
+    cfg.write_text(TINY)
+    scenario, sections = load_scenario(cfg, None, config_schema())
+    settings = sections["diagnosis"]
+    data = generate_dataset(scenario, settings, 2000, 1, gains=sections["observers"])
+    train, test = split_indices(data.label, data.run, data.design.run_class, "run",
+                                settings.test_fraction, 1)
+    fitted = {}
+    evaluate(data.features, data.label, train, test, settings, "linear", 1, fitted=fitted)
+    model = model_from_training(scenario, settings, data.observers, fitted, data.features,
+                                data.label, train, "linear",
+                                _config_toml(scenario, settings, sections["observers"]))
+    path = d / "tiny.rfdc"
+    save_model(model, path)
+    return {"dir": d, "cfg": cfg, "data": data, "model": model, "path": path}
+
+
+def _rewrite(src, dst, replace=None, drop=(), add=None, manifest=None, fix_sums=True):
+    """Copy a model file, changing members (and, by default, their checksums)."""
+    with zipfile.ZipFile(src) as zf:
+        members = {n: zf.read(n) for n in zf.namelist()}
+    m = json.loads(members.pop("manifest.json"))
+    members.update(replace or {})
+    members.update(add or {})
+    for k in drop:
+        members.pop(k)
+    if fix_sums:
+        m["members"] = {k: hashlib.sha256(v).hexdigest() for k, v in members.items()}
+    if manifest:
+        manifest(m)
+    with zipfile.ZipFile(dst, "w") as zf:
+        zf.writestr("manifest.json", json.dumps(m))
+        for k, v in members.items():
+            zf.writestr(k, v)
+    return dst
+
+
+def test_round_trip_gives_identical_predictions_and_residuals(trained):
+    data, model = trained["data"], trained["model"]
+    loaded = load_model(trained["path"])
+    assert loaded.manifest["observers"] == ["VSO", "HVSO", "NHVSO", "ANHVSO"]
+    assert loaded.manifest["default_observer"] == "ANHVSO"
+    assert (loaded.window, loaded.hop, loaded.warmup) == (20, 2, 100)
+    for name, X in data.features.items():
+        X = X.astype(float)
+        np.testing.assert_array_equal(loaded.classifiers[name].predict(X),
+                                      model.classifiers[name].predict(X))
+        np.testing.assert_array_equal(loaded.classifiers[name].decision_function(X),
+                                      model.classifiers[name].decision_function(X))
+        np.testing.assert_array_equal(loaded.reference[name], model.reference[name])
+    # The rebuilt observers (nominal model, gains, network) give bit-identical residuals.
+    rng = np.random.default_rng(0)
+    t = np.arange(300) * loaded.dt
+    y = (0.1 * np.sin(2 * np.pi * t)[:, None] * np.ones(6))[None]
+    y = y + 1e-5 * rng.normal(size=(1, 300, 6))
+    tau = rng.normal(size=(1, 300, 6))
+    for name in ("VSO", "ANHVSO"):
+        a = run_observer(data.observers[name], y, tau, loaded.dt)
+        b = run_observer(loaded.observers[name], y, tau, loaded.dt)
+        np.testing.assert_array_equal(a.position_residual, b.position_residual)
+        np.testing.assert_array_equal(a.torque_residual, b.torque_residual)
+    # Saving the loaded model again gives the same content.
+    assert model_to_bytes(loaded) != b""
+    again = load_model(save_model(loaded, trained["dir"] / "again.rfdc"))
+    for name, X in data.features.items():
+        np.testing.assert_array_equal(again.classifiers[name].predict(X.astype(float)),
+                                      model.classifiers[name].predict(X.astype(float)))
+
+
+def test_cli_save_model_writes_a_loadable_file(trained, tmp_path, capsys):
+    path = tmp_path / "cli.rfdc"
+    rc = main(["diagnose", "--config", str(trained["cfg"]), "--samples", "2000", "--seed", "1",
+               "--out", str(tmp_path / "out"), "--save-model", str(path)])
+    assert rc == 0
+    assert "model saved to" in capsys.readouterr().out
+    m = load_model(path)
+    # Same seed, same configuration: the CLI's model predicts as the library's.
+    X = trained["data"].features["ANHVSO"].astype(float)
+    np.testing.assert_array_equal(m.classifiers["ANHVSO"].predict(X),
+                                  trained["model"].classifiers["ANHVSO"].predict(X))
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporaries
+
+
+def _refused(path, *words):
+    with pytest.raises(ConfigError) as exc:
+        load_model(path)
+    msg = str(exc.value)
+    assert "\n" not in msg and msg.startswith("--load-model: ")
+    for w in words:
+        assert w in msg, msg
+    return msg
+
+
+def test_pickle_renamed_is_refused_without_unpickling(tmp_path):
+    class Boom:
+        def __reduce__(self):
+            return (pytest.fail, ("unpickled!",))
+    path = tmp_path / "evil.rfdc"
+    path.write_bytes(pickle.dumps(Boom()))
+    _refused(path, "not a valid container")
+
+
+def test_untrusted_type_in_a_classifier_is_refused(trained, tmp_path):
+    import skops.io as sio
+    from sklearn.pipeline import Pipeline
+    from sklearn.preprocessing import FunctionTransformer
+    import os
+    evil = sio.dumps(Pipeline([("f", FunctionTransformer(func=os.system))]))
+    path = _rewrite(trained["path"], tmp_path / "untrusted.rfdc",
+                    replace={"svm/ANHVSO.skops": evil})
+    msg = _refused(path, "trusted types", "svm/ANHVSO.skops")
+    assert "system" in msg
+
+
+def test_trusted_but_foreign_pipeline_is_refused(trained, tmp_path):
+    # Every type here is one skops trusts by default; the structure check refuses it.
+    import skops.io as sio
+    from sklearn.pipeline import Pipeline
+    from sklearn.preprocessing import FunctionTransformer
+    other = sio.dumps(Pipeline([("f", FunctionTransformer(func=np.sin))]))
+    path = _rewrite(trained["path"], tmp_path / "foreign.rfdc",
+                    replace={"svm/ANHVSO.skops": other})
+    _refused(path, "classifier ANHVSO")
+
+
+def test_pickled_array_in_npz_is_refused(trained, tmp_path):
+    buf = io.BytesIO()
+    np.savez(buf, **{n: np.array([{"a": 1}], dtype=object)
+                     for n in ("VSO", "HVSO", "NHVSO", "ANHVSO")})
+    path = _rewrite(trained["path"], tmp_path / "objnpz.rfdc",
+                    replace={"reference.npz": buf.getvalue()})
+    _refused(path, "unreadable array member")
+
+
+@pytest.mark.parametrize("cut", [0.5, 0.9, 0.999])
+def test_truncated_file_is_refused(trained, tmp_path, cut):
+    blob = trained["path"].read_bytes()
+    path = tmp_path / "cut.rfdc"
+    path.write_bytes(blob[:int(cut * len(blob))])
+    _refused(path)
+
+
+def test_corrupted_bytes_are_refused(trained, tmp_path):
+    blob = bytearray(trained["path"].read_bytes())
+    for k in range(0, len(blob) - 200, 997):  # flip bytes throughout the members
+        blob[k + 100] ^= 0xFF
+    path = tmp_path / "flip.rfdc"
+    path.write_bytes(bytes(blob))
+    _refused(path)
+
+
+def test_member_swapped_without_checksum_is_refused(trained, tmp_path):
+    with zipfile.ZipFile(trained["path"]) as zf:
+        other = zf.read("svm/VSO.skops")
+    path = _rewrite(trained["path"], tmp_path / "swap.rfdc",
+                    replace={"svm/ANHVSO.skops": other}, fix_sums=False)
+    _refused(path, "checksum")
+
+
+@pytest.mark.parametrize("change, words", [
+    (dict(add={"payload.pkl": b"x"}), ("members",)),
+    (dict(drop=("network.npz",), fix_sums=False), ("members",)),
+    (dict(manifest=lambda m: m.update(format="something-else")), ("format",)),
+    (dict(manifest=lambda m: m.update(format_version=99)), ("format_version",)),
+    (dict(manifest=lambda m: m.update(window_ticks="20")), ("window_ticks",)),
+    (dict(manifest=lambda m: m.update(config_toml="[nonsense]\nx = 1\n")), ("nonsense",)),
+])
+def test_inconsistent_containers_are_refused(trained, tmp_path, change, words):
+    path = _rewrite(trained["path"], tmp_path / "bad.rfdc", **change)
+    _refused(path, *words)
+
+
+def test_cli_refuses_a_bad_model_with_one_line_and_exit_2(trained, tmp_path, capsys):
+    path = tmp_path / "evil.rfdc"
+    path.write_bytes(pickle.dumps({"a": 1}))
+    log = tmp_path / "log.csv"
+    log.write_text("t\n0\n")
+    out = tmp_path / "out"
+    rc = main(["diagnose", "--load-model", str(path), "--input", str(log), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and err.startswith("robofdc: error: --load-model")
+    assert not out.exists()
+    rc = main(["diagnose", "--load-model", str(tmp_path / "missing.rfdc"), "--input", str(log),
+               "--out", str(out)])
+    assert rc == 2 and "existing model file" in capsys.readouterr().err
+
+
+def test_gaussian_kernel_pipeline_round_trips(trained, tmp_path):
+    """The Nystroem variant (rbf) is stored and loaded with the same trusted types."""
+    from robofdc.classify import make_svm
+    data, model = trained["data"], trained["model"]
+    X = {n: f.astype(float) for n, f in data.features.items()}
+    rbf = {n: make_svm("rbf", n_components=20, seed=0).fit(X[n], data.label) for n in X}
+    m = type(model)({**model.manifest, "kernel": "rbf"}, model.observers, rbf,
+                    model.reference, model.network)
+    loaded = load_model(save_model(m, tmp_path / "rbf.rfdc"))
+    assert loaded.manifest["kernel"] == "rbf"
+    for n in X:
+        np.testing.assert_array_equal(loaded.classifiers[n].predict(X[n]), rbf[n].predict(X[n]))
