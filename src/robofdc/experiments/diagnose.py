@@ -39,6 +39,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from robofdc.report import paper as _paper
 from robofdc import __version__
 from robofdc.classify import (BASELINES, KERNELS, LOSSES, class_accuracy, confusion,
                               make_baseline, make_svm)
@@ -58,15 +59,8 @@ OBSERVER_COLORS: dict[str, str] = {"VSO": "tab:orange", "HVSO": "tab:purple",
                                    "NHVSO": "tab:green", "ANHVSO": "tab:blue"}
 #: Splits.
 SPLITS: tuple[str, ...] = ("run", "random")
-#: Paper Table 3, per-class accuracy in % (normal, actuator, sensor, actuator-sensor, average).
-PAPER_TABLE3: dict[str, dict[str, float]] = {
-    "ANHVSO": {"normal": 100.0, "actuator": 97.4, "sensor": 99.1, "actuator-sensor": 98.3,
-               "average": 98.7},
-    "NHVSO": {"normal": 95.7, "actuator": 72.4, "sensor": 55.2, "actuator-sensor": 63.8,
-              "average": 71.7},
-    "VSO": {"normal": 96.6, "actuator": 60.0, "sensor": 59.5, "actuator-sensor": 62.1,
-            "average": 69.5},
-}
+#: Paper Table 3, per-class accuracy in % (quoted, from :mod:`robofdc.report.paper`).
+PAPER_TABLE3: dict[str, dict[str, float]] = {k: dict(v) for k, v in _paper.TABLE3.items()}
 #: Default total number of samples of the command (a quick run); 2,000,000 is paper scale.
 QUICK_SAMPLES = 40_000
 PAPER_SAMPLES = 2_000_000
