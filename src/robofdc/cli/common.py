@@ -12,6 +12,16 @@ from typing import Any
 from robofdc.errors import bad
 
 
+def int_arg(name: str):
+    """An argparse ``type`` for integers whose error names the flag in the project's format."""
+    def parse(text: str) -> int:
+        try:
+            return int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(str(bad(name, "an integer", text))) from None
+    return parse
+
+
 def add_scenario_flags(p: argparse.ArgumentParser) -> None:
     """``--config`` and the scenario flags of ``robofdc simulate`` (shared by commands)."""
     from robofdc.faults import FAULT_KINDS

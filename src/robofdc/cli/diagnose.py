@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from robofdc.cli.common import int_arg
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     from robofdc.experiments.diagnose import QUICK_SAMPLES
@@ -13,13 +15,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "(paper Table 3, Figs. 3-7)")
     p.add_argument("--config", type=Path, help="TOML configuration: scenario sections, "
                    "[observers], [diagnosis] (keys: `robofdc config`)")
-    p.add_argument("--samples", default=QUICK_SAMPLES, type=_int_arg("--samples"),
+    p.add_argument("--samples", default=QUICK_SAMPLES, type=int_arg("--samples"),
                    help=f"total samples (windows), a multiple of 4; default {QUICK_SAMPLES} "
                    "(quick); 2000000 is paper scale")
     p.add_argument("--split", default="run", help="run (default: no run in both train and "
                    "test) | random (the paper's split)")
     p.add_argument("--kernel", default="linear", help="SVM kernel: linear (default) | rbf")
-    p.add_argument("--seed", type=_int_arg("--seed"),
+    p.add_argument("--seed", type=int_arg("--seed"),
                    help="seed of every draw (default: [simulation] seed)")
     p.add_argument("--out", type=Path, default=Path("diagnose-out"),
                    help="output directory (metrics.json, table3.txt, figures, dataset; "
@@ -36,16 +38,6 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="with --load-model: observer whose SVM predicts (default ANHVSO) "
                    "or all")
     p.set_defaults(func=run)
-
-
-def _int_arg(name: str):
-    def parse(text: str) -> int:
-        from robofdc.errors import bad
-        try:
-            return int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(str(bad(name, "an integer", text))) from None
-    return parse
 
 
 def run(args: argparse.Namespace) -> int:

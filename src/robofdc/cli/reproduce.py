@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from robofdc.cli.common import int_arg
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("reproduce", help="the paper end to end: simulation, observers, SVM, "
@@ -14,21 +16,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scale", default="quick",
                    help="quick (default, ~40k samples) | paper (2,000,000 samples) | "
                    "smoke (seconds; tests only)")
-    p.add_argument("--seed", type=_int_arg("--seed"), default=0, help="seed of every draw")
+    p.add_argument("--seed", type=int_arg("--seed"), default=0, help="seed of every draw")
     p.add_argument("--config", type=Path, help="TOML configuration: scenario sections, "
                    "[observers], [diagnosis], [control] (keys: `robofdc config`)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
-
-
-def _int_arg(name: str):
-    def parse(text: str) -> int:
-        from robofdc.errors import bad
-        try:
-            return int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(str(bad(name, "an integer", text))) from None
-    return parse
 
 
 def run(args: argparse.Namespace) -> int:
