@@ -50,8 +50,10 @@ CONFIG_SECTIONS = {"control": ControlSettings}
 #: Faulty conditions, in the paper's order (Eq. 59-61).
 FAULTS: tuple[str, ...] = ("actuator", "sensor", "actuator-sensor")
 #: One colour per controller, used in every figure.
-COLOURS = {"VSC": "tab:gray", "BVSC": "tab:blue", "FBVSC": "tab:orange",
-           "MFBVSC": "tab:purple", "AMFBVSC": "tab:green"}
+#: One colour per controller, distinct from the observers' (orange, purple, green, blue:
+#: ``robofdc.experiments.diagnose.OBSERVER_COLORS``) and from normal/faulty (grey/red).
+COLOURS = {"VSC": "tab:olive", "BVSC": "tab:brown", "FBVSC": "tab:pink",
+           "MFBVSC": "tab:cyan", "AMFBVSC": "black"}
 #: The controllers of Figs. 8-11.
 FIGURE_CONTROLLERS = ("AMFBVSC", "FBVSC", "BVSC")
 

@@ -84,12 +84,12 @@ def plot_normal_vs_faulty(normal: SimResult, faulty: SimResult, path: str | Path
     fig, axes = plt.subplots(n, 2, figsize=(11, 2.0 * n), sharex=True, constrained_layout=True)
     for j in range(n):
         ax = axes[j, 0]
-        ax.plot(normal.t, np.rad2deg(normal.q[0, :, j]), color="tab:blue", lw=1.2, label="normal")
+        ax.plot(normal.t, np.rad2deg(normal.q[0, :, j]), color="0.55", lw=1.2, label="normal")
         ax.plot(faulty.t, np.rad2deg(faulty.q[0, :, j]), color="tab:red", lw=1.0, ls="--",
                 label="faulty")
         ax.set_ylabel(f"q{j + 1} [deg]")
         ax = axes[j, 1]
-        ax.plot(normal.t, normal.tau[0, :, j], color="tab:blue", lw=1.0, label="normal")
+        ax.plot(normal.t, normal.tau[0, :, j], color="0.55", lw=1.0, label="normal")
         ax.plot(faulty.t, faulty.tau[0, :, j], color="tab:red", lw=0.8, ls="--", label="faulty")
         ax.set_ylabel(f"tau{j + 1} [N m]")
     axes[0, 0].set_title("joint position (true)")
