@@ -86,3 +86,15 @@ def test_n_steps_and_dt():
     s, _ = load_scenario(None, {"simulation": {"duration_s": 0.5, "rate_hz": 2000.0}})
     assert s.simulation.n_steps == 1000
     assert math.isclose(s.simulation.dt, 5e-4)
+
+
+@pytest.mark.parametrize("key", ["bo\x85gus", "a\u2028b", "x\ny", "t\rz"])
+def test_key_with_line_breaks_stays_one_line(tmp_path, key, capsys):
+    """A key read from a file may hold any character: the CLI error stays one line."""
+    from robofdc.cli import main
+    p = tmp_path / "c.toml"
+    escaped = "".join(c if c.isprintable() else f"\\u{ord(c):04x}" for c in key)
+    p.write_text(f'[fault]\n"{escaped}" = 1\n')
+    assert main(["simulate", "--config", str(p)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and err.startswith("robofdc: error: fault.")

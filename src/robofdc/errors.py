@@ -23,4 +23,11 @@ def bad(name: str, expected: str, given: object) -> ConfigError:
     given : object
         What was given; formatted with ``repr``.
     """
+    if not name.isprintable():  # a key read from a file may hold control characters
+        name = ascii(name)[1:-1]
     return ConfigError(f"{name}: expected {expected}, got {given!r}")
+
+
+def one_line(message: str) -> str:
+    """``message`` with any line break (including ``\x85``, ``\u2028``) made a space."""
+    return " ".join(message.splitlines())

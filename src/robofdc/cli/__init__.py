@@ -14,7 +14,7 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-from robofdc.errors import ConfigError
+from robofdc.errors import ConfigError, one_line
 
 EXIT_USAGE = 2
 
@@ -26,7 +26,7 @@ class Parser(argparse.ArgumentParser):
     """argparse with one-line errors."""
 
     def error(self, message: str) -> NoReturn:  # noqa: D401 - argparse API
-        sys.stderr.write(f"robofdc: error: {message}\n")
+        sys.stderr.write(f"robofdc: error: {one_line(message)}\n")
         raise SystemExit(EXIT_USAGE)
 
 
@@ -46,7 +46,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except ConfigError as exc:
-        sys.stderr.write(f"robofdc: error: {exc}\n")
+        sys.stderr.write(f"robofdc: error: {one_line(str(exc))}\n")
         return EXIT_USAGE
     except KeyboardInterrupt:
         sys.stderr.write("robofdc: interrupted; no output written\n")
