@@ -14,32 +14,17 @@ from robofdc.cli import main
 from robofdc.faults import CLASSES
 from robofdc.io import read_table
 
-TINY = """
-[simulation]
-duration_s = 0.6
-[diagnosis]
-window_s = 0.02
-hop_s = 0.002
-warmup_s = 0.1
-onset_min_s = 0.2
-onset_max_s = 0.3
-nn_train_runs = 2
-min_runs_per_class = 3
-baselines = []
-save_dataset = false
-figures = false
-"""
 JOINTS = range(1, 7)
-WINDOW, HOP, WARM = 20, 2, 100  # ticks at 1 kHz, from TINY
+WINDOW, HOP, WARM = 20, 2, 100  # ticks at 1 kHz, from the tiny_toml fixture
 MIN_STEPS = WARM + WINDOW
 
 
 @pytest.fixture(scope="module")
-def env(tmp_path_factory):
+def env(tmp_path_factory, tiny_toml):
     """A tiny saved model and a two-run simulated recording (actuator fault, joint 2)."""
     d = tmp_path_factory.mktemp("logs")
     cfg = d / "tiny.toml"
-    cfg.write_text(TINY)
+    cfg.write_text(tiny_toml)
     model = d / "tiny.rfdc"
     assert main(["diagnose", "--config", str(cfg), "--samples", "2000", "--seed", "1",
                  "--out", str(d / "train"), "--save-model", str(model)]) == 0

@@ -17,29 +17,14 @@ from robofdc.experiments.diagnose import (_config_toml, config_schema, evaluate,
 from robofdc.persist import load_model, model_from_training, model_to_bytes, save_model
 from robofdc.sim import run_observer
 
-TINY = """
-[simulation]
-duration_s = 0.6
-[diagnosis]
-window_s = 0.02
-hop_s = 0.002
-warmup_s = 0.1
-onset_min_s = 0.2
-onset_max_s = 0.3
-nn_train_runs = 2
-min_runs_per_class = 3
-baselines = []
-save_dataset = false
-figures = false
-"""
 
 
 @pytest.fixture(scope="module")
-def trained(tmp_path_factory):
+def trained(tmp_path_factory, tiny_toml):
     """A tiny real diagnosis (the paper's four observers), its trained objects and file."""
     d = tmp_path_factory.mktemp("model")
     cfg = d / "tiny.toml"
-    cfg.write_text(TINY)
+    cfg.write_text(tiny_toml)
     scenario, sections = load_scenario(cfg, None, config_schema())
     settings = sections["diagnosis"]
     data = generate_dataset(scenario, settings, 2000, 1, gains=sections["observers"])

@@ -1,0 +1,26 @@
+"""Shared fixtures of the model-file and log tests."""
+
+import pytest
+
+TINY = """
+[simulation]
+duration_s = 0.6
+[diagnosis]
+window_s = 0.02
+hop_s = 0.002
+warmup_s = 0.1
+onset_min_s = 0.2
+onset_max_s = 0.3
+nn_train_runs = 2
+min_runs_per_class = 3
+baselines = []
+save_dataset = false
+figures = false
+"""
+
+
+@pytest.fixture(scope="session")
+def tiny_toml() -> str:
+    """A diagnosis configuration small enough to train in seconds (window 20 ticks,
+    hop 2, warm-up 100 at 1 kHz)."""
+    return TINY
