@@ -47,11 +47,14 @@ def config(quick: bool) -> dict:
                   "fault_scale": {"low": 0.5, "high": 3.0},
                   "onset_s": {"low": 1.0, "high": 2.0},
                   "mass_scale": {"low": 1.0, "high": 1.1}},
+        # detection windows of 0.1 s (the diagnosis default of 0.3 s is sized for
+        # classifying onset windows; detection wants the shorter delay)
+        "diagnosis": {"window_s": 0.1},
     }
     if quick:
         doc["simulation"] = {"duration_s": 1.2}
-        doc["diagnosis"] = {"warmup_s": 0.4, "onset_min_s": 0.5, "onset_max_s": 0.9,
-                            "hop_s": 0.005}
+        doc["diagnosis"] = {"warmup_s": 0.4, "window_s": 0.1, "onset_min_s": 0.5,
+                            "onset_max_s": 0.9, "hop_s": 0.005}
         doc["sweep"]["onset_s"] = {"low": 0.55, "high": 0.9}
         doc["campaign"]["settle_s"] = 0.2
     return doc

@@ -18,7 +18,7 @@ from robofdc.cli import main
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "campaign-small.toml"
 
 VALID = {"simulation": {"duration_s": 1.2},
-         "diagnosis": {"warmup_s": 0.4, "onset_min_s": 0.5, "onset_max_s": 0.9},
+         "diagnosis": {"warmup_s": 0.4, "window_s": 0.1, "onset_min_s": 0.5, "onset_max_s": 0.9},
          "fault": {"onset_s": 0.7},
          "campaign": {"design": "grid", "runs_per_point": 1},
          "sweep": {"noise_position_deg": [0.001, 0.002]}}

@@ -9,7 +9,7 @@ from robofdc.errors import ConfigError
 
 def _doc(**campaign):
     return {"simulation": {"duration_s": 1.2},
-            "diagnosis": {"warmup_s": 0.4, "onset_min_s": 0.5, "onset_max_s": 0.9},
+            "diagnosis": {"warmup_s": 0.4, "window_s": 0.1, "onset_min_s": 0.5, "onset_max_s": 0.9},
             "fault": {"onset_s": 0.7},
             "campaign": {"design": "grid", **campaign},
             "sweep": {"noise_position_deg": [0.001, 0.002],

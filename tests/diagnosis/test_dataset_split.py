@@ -13,7 +13,10 @@ def _scenario(duration_s=2.0):
 
 
 SETTINGS = DiagnosisSettings(window_s=0.05, hop_s=0.002, warmup_s=0.2, onset_min_s=0.5,
-                             onset_max_s=1.2, min_runs_per_class=6)
+                             onset_max_s=1.2, min_runs_per_class=6, labels="post-onset")
+ONSET = DiagnosisSettings(window_s=0.1, hop_s=0.001, warmup_s=0.2, onset_min_s=0.5,
+                          onset_max_s=1.2, min_runs_per_class=6, labels="onset",
+                          min_fault_s=0.04)
 
 
 def test_design_has_exact_class_sizes_and_onset_consistent_labels():
@@ -39,6 +42,31 @@ def test_design_has_exact_class_sizes_and_onset_consistent_labels():
     # Same seed, same design.
     d2 = design_runs(_scenario(), SETTINGS, 8000, seed=3)
     assert np.array_equal(d.start, d2.start) and np.array_equal(d.run, d2.run)
+
+
+def test_onset_labels_keep_windows_holding_the_onset_and_enough_fault():
+    sc = _scenario()
+    d = design_runs(sc, ONSET, 8000, seed=3)
+    assert np.bincount(d.label, minlength=4).tolist() == [2000] * 4
+    # runs end after the last possible onset window, not at the scenario's 2 s
+    assert d.n_steps == 1200 + 100 + 1 < sc.simulation.n_steps
+    on = np.array([int(np.ceil(s.onset_s / d.dt - 1e-9)) for s in d.specs])[d.run]
+    f = d.label > 0
+    assert np.all(d.start[f] <= on[f])                      # the onset is inside ...
+    assert np.all(d.start[f] + d.window - on[f] >= 40)      # ... with >= 40 faulty ticks
+    assert np.all(d.label[f] == d.run_class[d.run[f]])
+    pre = (d.run_class[d.run] > 0) & ~f
+    assert np.all(d.start[pre] + d.window <= on[pre])       # normal: wholly before
+    # runs are ordered by the ticks they need, and no window ends after its run's end
+    assert np.all(np.diff(d.run_steps) >= 0)
+    assert np.all(d.start + d.window <= d.run_steps[d.run])
+    assert d.run_steps[d.run_class > 0].max() <= d.n_steps
+    # every admissible start position of the onset in the window is drawn
+    offset = on[f] - d.start[f]
+    assert offset.min() == 0 and offset.max() == 60
+    # about (window - min_fault) / hop + 1 = 61 fault windows per fault run: few runs
+    runs_per_class = np.bincount(d.run_class, minlength=4)
+    assert runs_per_class[1] <= int(np.ceil(1.1 * 2000 / 61)) + 1
 
 
 def test_split_by_run_has_no_group_overlap():

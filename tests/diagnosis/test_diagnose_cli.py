@@ -109,6 +109,8 @@ def test_random_split_option(tiny_config, tmp_path):
     ([], "[noise]\nposition_deg = nan\n", "noise.position_deg"),
     ([], "[noise]\ntorque_Nm = -0.01\n", "noise.torque_Nm"),
     ([], "[diagnosis]\nbogus = 1\n", "diagnosis.bogus"),
+    ([], "[diagnosis]\nlabels = \"straddle\"\n", "labels"),
+    ([], "[diagnosis]\nmin_fault_s = -0.1\n", "min_fault_s"),
 ])
 def test_bad_inputs_one_line_exit_2_nothing_written(tmp_path, capsys, args, extra, match):
     out = tmp_path / "never"

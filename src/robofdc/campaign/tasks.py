@@ -201,7 +201,10 @@ def prepare_setup(campaign: Campaign, out_dir: str | Path, say=lambda msg: None)
 
 def _classifier_settings(campaign: Campaign):
     import dataclasses
-    return dataclasses.replace(campaign.sections["diagnosis"], min_runs_per_class=2,
+    # the campaign scores every window after the onset (robofdc.detection.window_labels),
+    # so its classifier learns post-onset windows
+    return dataclasses.replace(campaign.sections["diagnosis"], labels="post-onset",
+                               min_runs_per_class=2,
                                nn_train_runs=1, baselines=(), save_dataset=False,
                                figures=False)
 

@@ -9,17 +9,19 @@ Pipeline (``docs/diagnosis.md`` gives the reasoning behind every choice)::
 
 Data-set design (defaults of :class:`DiagnosisSettings`):
 
-* every run follows the scenario's reference for ``[simulation] duration_s`` at
-  ``[simulation] rate_hz``, with its own measurement noise;
-* the same number of runs per class; a fault run has one fault on one joint drawn
-  uniformly from ``fault_joints``, with a random sign, the scenario's magnitudes
-  (``[fault] actuator_Nm``, ``sensor_deg``) and an onset drawn uniformly in
-  ``[onset_min_s, onset_max_s]``;
+* every run follows the scenario's reference at ``[simulation] rate_hz``, with its own
+  measurement noise, for ``[simulation] duration_s`` (onset labels: until the last
+  possible onset window ends, ``onset_max_s + window_s``);
+* a fault run has one fault on one joint drawn uniformly from ``fault_joints``, with a
+  random sign, the scenario's magnitudes (``[fault] actuator_Nm``, ``sensor_deg``) and
+  an onset drawn uniformly in ``[onset_min_s, onset_max_s]``; the same number of runs
+  per fault class, and normal runs (every fourth round with onset labels);
 * a window ``[s, s + W)`` is a *candidate* sample if it starts after ``warmup_s``
-  (observer and controller start-up transients) and lies wholly before the onset
-  (label ``normal``) or wholly after it (label = the run's fault class); windows
-  straddling the onset are ambiguous and left out; every window of a normal run is
-  ``normal``;
+  (observer and controller start-up transients) and either lies wholly before the
+  onset or is a normal run's (label ``normal``), or is a fault window (label = the
+  run's fault class): with ``labels = "onset"`` (default) a window that holds the onset
+  and at least ``min_fault_s`` of faulty time, with ``"post-onset"`` a window that
+  starts at or after the onset; every other window is left out;
 * each class keeps exactly ``samples / 4`` candidates, drawn at random without
   replacement (the simulated candidates outnumber them by a design margin).
 
@@ -59,6 +61,10 @@ OBSERVER_COLORS: dict[str, str] = {"VSO": "tab:orange", "HVSO": "tab:purple",
                                    "NHVSO": "tab:green", "ANHVSO": "tab:blue"}
 #: Splits.
 SPLITS: tuple[str, ...] = ("run", "random")
+#: Which windows of a fault run carry its fault label (``[diagnosis] labels``).
+LABELLINGS: tuple[str, ...] = ("onset", "post-onset")
+#: Onset labels: one normal run per this many runs of each fault class.
+NORMAL_RUN_EVERY = 4
 #: Paper Table 3, per-class accuracy in % (quoted, from :mod:`robofdc.report.paper`).
 PAPER_TABLE3: dict[str, dict[str, float]] = {k: dict(v) for k, v in _paper.TABLE3.items()}
 #: Default total number of samples of the command (a quick run); 2,000,000 is paper scale.
@@ -70,12 +76,21 @@ PAPER_SAMPLES = 2_000_000
 class DiagnosisSettings:
     """``[diagnosis]``: data-set design, split and classifiers of ``robofdc diagnose``."""
 
-    window_s: float = param(0.1, "s", "energy window length (Eq. 23); 100 ticks at 1 kHz")
+    window_s: float = param(0.3, "s", "energy window length (Eq. 23); 300 ticks at 1 kHz: "
+                            "three time constants 1/psi of the torque residual, so that an "
+                            "actuator step reaches 95 % of its size inside one window")
     hop_s: float = param(0.001, "s", "distance between window starts (rounded to ticks, >= 1)")
     warmup_s: float = param(0.8, "s", "no window starts before this (observer start-up "
                             "transient: the torque residual settles in ~0.7 s)")
     onset_min_s: float = param(1.0, "s", "earliest fault onset (uniform in [min, max])")
     onset_max_s: float = param(2.0, "s", "latest fault onset")
+    labels: str = param("onset", "-", "fault windows of a fault run: onset (windows that "
+                        "hold the onset and at least min_fault_s of faulty time: a step "
+                        "fault is observable at its onset) | post-onset (every window "
+                        "that starts at or after the onset)")
+    min_fault_s: float = param(0.1, "s", "onset labels: least faulty time in a fault "
+                               "window (one time constant 1/psi of the torque residual); at most "
+                               "the window")
     fault_joints: tuple[int, ...] = param((1, 2, 3, 4, 5, 6), "-",
                                           "joints a fault is drawn on, uniformly, 1..6")
     min_runs_per_class: int = param(8, "-", "fewest runs per class (so that a split by run "
@@ -103,6 +118,9 @@ class DiagnosisSettings:
                                              low_open=True, high=1e4))
         for name in ("warmup_s", "onset_min_s", "onset_max_s"):
             set_field(self, name, check_real(name, getattr(self, name), low=0.0, high=1e5))
+        set_field(self, "labels", check_choice("labels", self.labels, LABELLINGS))
+        set_field(self, "min_fault_s", check_real("min_fault_s", self.min_fault_s, low=0.0,
+                                                  low_open=True, high=1e4))
         if self.onset_max_s < self.onset_min_s:
             raise bad("onset_max_s", f"a time >= onset_min_s = {self.onset_min_s:g}",
                       self.onset_max_s)
@@ -144,6 +162,19 @@ class DiagnosisSettings:
         warm = int(math.ceil(self.warmup_s * rate_hz - 1e-9))
         return window, hop, warm
 
+    def fault_ticks(self, rate_hz: float) -> int:
+        """Least faulty ticks of an onset-labelled fault window (``min_fault_s``)."""
+        window = self.ticks(rate_hz)[0]
+        return min(window, max(1, int(round(self.min_fault_s * rate_hz))))
+
+    def run_steps(self, n_steps: int, rate_hz: float) -> int:
+        """Ticks a data-set run needs: onset labels use nothing after the last onset
+        window, so runs end at ``onset_max_s + window_s`` (at most ``n_steps``)."""
+        if self.labels != "onset":
+            return n_steps
+        window = self.ticks(rate_hz)[0]
+        return min(n_steps, int(math.ceil(self.onset_max_s * rate_hz - 1e-9)) + window + 1)
+
 
 #: Sections this module adds to the configuration schema.
 CONFIG_SECTIONS: dict[str, type] = {"diagnosis": DiagnosisSettings}
@@ -179,9 +210,11 @@ class RunDesign(NamedTuple):
     window, hop : int
         Window length and hop, ticks.
     n_steps : int
-        Ticks per run.
+        Ticks of the longest run.
     dt : float
         Tick period, s.
+    run_steps : ndarray of shape (n_runs,), int64
+        Ticks each run needs (no kept window ends later); runs are ordered by it.
     """
 
     specs: list
@@ -193,6 +226,7 @@ class RunDesign(NamedTuple):
     hop: int
     n_steps: int
     dt: float
+    run_steps: np.ndarray
 
 
 def _seeds(seed: int, n: int) -> list[np.random.SeedSequence]:
@@ -200,17 +234,31 @@ def _seeds(seed: int, n: int) -> list[np.random.SeedSequence]:
 
 
 def _candidates(fault_class: np.ndarray, onset_tick: np.ndarray, n_steps: int, window: int,
-                hop: int, warm: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Candidate windows of runs: (run, start, label), vectorised over runs."""
+                hop: int, warm: int, fault_ticks: int | None = None,
+                run_steps: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Candidate windows of runs: (run, start, label), vectorised over runs.
+
+    ``fault_ticks=None``: post-onset labels (a fault window starts at or after the
+    onset). Otherwise onset labels: a fault window holds the onset tick and at least
+    ``fault_ticks`` faulty ticks (``start <= onset <= start + window - fault_ticks``).
+    Windows wholly before the onset are normal; every other window is left out.
+    ``run_steps`` (per run, default ``n_steps``): no window ends after its run's end.
+    """
     starts = np.arange(warm, n_steps - window + 1, hop, dtype=np.int64)
     n_runs = fault_class.shape[0]
     run = np.repeat(np.arange(n_runs, dtype=np.int64), starts.size)
     s = np.tile(starts, n_runs)
     on = onset_tick[run]
     cls = fault_class[run].astype(np.int8)
-    after = (cls > 0) & (s >= on)
+    if fault_ticks is None:
+        after = (cls > 0) & (s >= on)
+    else:
+        after = (cls > 0) & (s <= on) & (on <= s + window - fault_ticks)
     before = (cls == 0) | (s + window <= on)
     keep = after | before
+    if run_steps is not None:
+        keep &= s + window <= run_steps[run]
     label = np.where(after, cls, 0).astype(np.int8)
     return run[keep], s[keep], label[keep]
 
@@ -237,14 +285,20 @@ def design_runs(scenario: Scenario, settings: DiagnosisSettings, samples: int, s
     samples = check_samples(samples)
     n_per_class = samples // len(CLASSES)
     sim = scenario.simulation
-    n_steps, dt = sim.n_steps, sim.dt
+    dt = sim.dt
+    n_steps = settings.run_steps(sim.n_steps, sim.rate_hz)
     window, hop, warm = settings.ticks(sim.rate_hz)
     check_time_base(scenario, settings)
+    onset_labels = settings.labels == "onset"
+    fault_ticks = settings.fault_ticks(sim.rate_hz) if onset_labels else None
     s_design, = _seeds(seed, 1)
     rng = np.random.default_rng(s_design)
 
     t_on = 0.5 * (settings.onset_min_s + settings.onset_max_s)
-    post_mean = max(1.0, (n_steps - window - t_on / dt) / hop + 1)
+    if onset_labels:  # fault windows per fault run
+        post_mean = max(1.0, (window - fault_ticks) / hop + 1)
+    else:
+        post_mean = max(1.0, (n_steps - window - t_on / dt) / hop + 1)
     runs_per_class = max(settings.min_runs_per_class,
                          int(math.ceil((1.0 + margin) * n_per_class / post_mean)))
 
@@ -260,19 +314,41 @@ def design_runs(scenario: Scenario, settings: DiagnosisSettings, samples: int, s
         return FaultSpec(kind=kind, joint=(joint,), actuator_Nm=sa * act_mag,
                          sensor_deg=ss * sen_mag, onset_s=onset)
 
-    # Interleave classes so that every chunk of runs holds all four.
+    # Interleave classes so that every chunk of runs holds all four. Onset labels take
+    # few fault windows per run but leave hundreds of normal windows before each onset,
+    # so a normal run is simulated only every NORMAL_RUN_EVERY rounds (at least
+    # min_runs_per_class of them).
+    normal_every = NORMAL_RUN_EVERY if onset_labels else 1
+    rounds = 0
     while True:
-        for _ in range(runs_per_class - len(specs) // len(CLASSES)):
+        while rounds < runs_per_class:
             for c, kind in enumerate(("none",) + CLASSES[1:]):
+                if c == 0 and rounds % normal_every and rounds >= settings.min_runs_per_class:
+                    continue
                 specs.append(FaultSpec(kind="none", onset_s=0.0) if c == 0 else draw(kind))
                 run_class.append(c)
+            rounds += 1
         rc = np.asarray(run_class, dtype=np.int8)
         onset_tick = np.asarray([int(math.ceil(s.onset_s / dt - 1e-9)) for s in specs])
-        run, start, label = _candidates(rc, onset_tick, n_steps, window, hop, warm)
+        run, start, label = _candidates(rc, onset_tick, n_steps, window, hop, warm,
+                                        fault_ticks)
         counts = np.bincount(label, minlength=len(CLASSES))
         if counts.min() >= n_per_class:
             break
         runs_per_class += max(1, int(math.ceil(runs_per_class * 0.1)))
+
+    if onset_labels:
+        # Nothing after a fault run's last onset window is used: order the runs by the
+        # ticks they need so that each simulated chunk stops near its runs' own ends
+        # (a fifth fewer ticks at the defaults than simulating every run to the end).
+        run_steps = np.where(rc > 0, np.minimum(onset_tick + window + 1, n_steps), n_steps)
+        order = np.argsort(run_steps, kind="stable")
+        specs = [specs[i] for i in order]
+        rc, onset_tick, run_steps = rc[order], onset_tick[order], run_steps[order]
+        run, start, label = _candidates(rc, onset_tick, n_steps, window, hop, warm,
+                                        fault_ticks, run_steps)
+    else:
+        run_steps = np.full(rc.shape, n_steps, dtype=np.int64)
 
     # Exactly n_per_class windows per class, drawn without replacement.
     _, s_pick = _seeds(seed, 2)
@@ -280,7 +356,8 @@ def design_runs(scenario: Scenario, settings: DiagnosisSettings, samples: int, s
     keep = np.concatenate([pick_rng.choice(np.flatnonzero(label == c), n_per_class,
                                            replace=False) for c in range(len(CLASSES))])
     keep.sort()  # candidates are in (run, start) order already
-    return RunDesign(specs, rc, run[keep], start[keep], label[keep], window, hop, n_steps, dt)
+    return RunDesign(specs, rc, run[keep], start[keep], label[keep], window, hop, n_steps, dt,
+                     run_steps.astype(np.int64))
 
 
 def check_samples(samples: Any) -> int:
@@ -417,13 +494,14 @@ class Dataset(NamedTuple):
     observers: dict | None = None
 
 
-def _simulate(scenario: Scenario, specs, seed: int, plant, controller):
+def _simulate(scenario: Scenario, specs, seed: int, plant, controller,
+              n_steps: int | None = None):
     from robofdc.sim import simulate
     sim = scenario.simulation
     specs = list(specs)
     res = simulate(plant, controller, scenario.trajectory,
                    FaultBatch.from_specs(specs, plant.n_joints),
-                   dt=sim.dt, n_steps=sim.n_steps, seed=seed,
+                   dt=sim.dt, n_steps=sim.n_steps if n_steps is None else n_steps, seed=seed,
                    position_std=scenario.noise.position_std,
                    torque_std=scenario.noise.torque_std)
     return res
@@ -505,7 +583,10 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
         specs = design.specs[r0:r1]
         if ci == 0:  # the figure runs ride along with the first chunk (one loop less)
             specs = specs + example_specs
-        res = _simulate(scenario, specs, _sub_seed(seed, 5, ci), plant, controller)
+        steps = int(design.run_steps[r0:r1].max())
+        if ci == 0:  # the figure runs need the whole run
+            steps = design.n_steps
+        res = _simulate(scenario, specs, _sub_seed(seed, 5, ci), plant, controller, steps)
         if ci == 0:
             k = r1 - r0
             ex_res = res._replace(**{f: getattr(res, f)[k:] for f in _RUN_FIELDS})
@@ -831,7 +912,9 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
             "train_samples": int(train.size), "test_samples": int(test.size),
             "train_per_class": counts(train), "test_per_class": counts(test),
             "window_ticks": data.design.window, "hop_ticks": data.design.hop,
-            "dt_s": data.design.dt, "run_duration_s": scenario.simulation.duration_s,
+            "dt_s": data.design.dt, "run_duration_s": data.design.n_steps * data.design.dt,
+            "mean_run_duration_s": float(data.design.run_steps.mean()) * data.design.dt,
+            "labels": settings.labels, "min_fault_ticks": settings.fault_ticks(1.0 / data.design.dt),
         },
         "observers": results,
         "paper_table3_percent": PAPER_TABLE3,

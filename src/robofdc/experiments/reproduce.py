@@ -673,6 +673,12 @@ def compare_with_paper(metrics: Mapping[str, Any]) -> tuple[dict, list[str]]:
                          f"{ds.get('runs_in_both')} shared runs); the paper's random split of "
                          "overlapping windows puts neighbouring windows of one run on both "
                          "sides, which inflates test accuracy.")
+        if ds.get("labels") == "onset":
+            diffs.append("Labels: a fault-class sample is a window that holds the fault's "
+                         f"onset (at least {ds.get('min_fault_ticks')} faulty ticks of "
+                         f"{ds.get('window_ticks')}); the paper does not say which windows it "
+                         "labelled. A constant sensor offset is observable only at its onset, "
+                         "so later windows are left out (labels = \"post-onset\" keeps them).")
         obs = diag.get("observers", {})
         t3: dict[str, Any] = {}
         for n, ref in paper.TABLE3.items():

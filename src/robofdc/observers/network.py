@@ -226,7 +226,7 @@ def training_set(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, window_s
 
 def train_torque_network(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, hidden: int = 32,
                          seed: int = 0, window_s: float = 0.05, v_sign: float = 0.01,
-                         skip_s: float = 0.3, stride: int = 4, max_iter: int = 400,
+                         skip_s: float = 0.3, stride: int = 8, max_iter: int = 3000,
                          solver: str = "lbfgs", alpha: float = 1e-4, augment: int = 2,
                          jitter_q: float = 1e-3, jitter_qd: float = 0.02) -> TorqueNetwork:
     """Train the torque network (Eq. 13-15) by backpropagation on fault-free runs.
@@ -253,7 +253,10 @@ def train_torque_network(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, 
     stride : int
         Sub-sampling of the training samples (neighbouring samples are nearly equal).
     max_iter : int
-        Optimiser iterations.
+        Optimiser iterations. L-BFGS is far from converged after a few hundred: on the
+        default scenario the fault-free NHVSO torque residual of joint 1 is 0.19 N*m rms
+        after 400 iterations and 0.075 N*m after 3000 (sampled every 8th tick, as fast),
+        against a 0.2 N*m actuator fault.
     solver : str
         scikit-learn solver (``"lbfgs"`` or ``"adam"``).
     alpha : float

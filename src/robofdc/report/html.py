@@ -135,7 +135,8 @@ def _section_table3(metrics: Mapping[str, Any]) -> str:
     cap = (f"<p>SVM kernel <b>{_e(diag.get('kernel'))}</b>, split by <b>{_e(diag.get('split'))}</b>"
            f", {_e(diag.get('samples'))} samples ({_e(ds.get('train_samples'))} train / "
            f"{_e(ds.get('test_samples'))} test, {_e(ds.get('runs'))} simulated runs, "
-           f"{_e(ds.get('runs_in_both'))} runs in both sets). Accuracy in %; the paper used "
+           f"{_e(ds.get('runs_in_both'))} runs in both sets; fault windows labelled "
+           f"<b>{_e(ds.get('labels', 'post-onset'))}</b>). Accuracy in %; the paper used "
            "2,000,000 samples (1,500,000 train / 500,000 test).</p>")
     out = "<h2>Table 3: SVM accuracy per class, ours beside the paper's</h2>" + cap
     out += _table(head, rows, cls)
