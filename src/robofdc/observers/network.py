@@ -227,7 +227,7 @@ def training_set(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, window_s
 def train_torque_network(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, hidden: int = 32,
                          seed: int = 0, window_s: float = 0.05, v_sign: float = 0.01,
                          skip_s: float = 0.3, stride: int = 8, max_iter: int = 3000,
-                         solver: str = "lbfgs", alpha: float = 1e-4, augment: int = 2,
+                         solver: str = "lbfgs", alpha: float = 1e-3, augment: int = 2,
                          jitter_q: float = 1e-3, jitter_qd: float = 0.02) -> TorqueNetwork:
     """Train the torque network (Eq. 13-15) by backpropagation on fault-free runs.
 
@@ -260,7 +260,11 @@ def train_torque_network(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, 
     solver : str
         scikit-learn solver (``"lbfgs"`` or ``"adam"``).
     alpha : float
-        L2 penalty.
+        L2 penalty (weight decay). It bounds the network's slopes off the training
+        trajectory, where the observers evaluate it: with 1e-4 and 3000 iterations the
+        ANHVSO (whose fuzzy factor triples its gains) fell into a limit cycle with the
+        network of some training seeds (fault-free torque residual 2-4 N*m rms instead
+        of 0.1 on joints 1-3); 1e-3 removed it on the seeds checked.
     augment : int
         Copies of each sample with jittered inputs added to the training set (0: none).
         The network is evaluated at the observers' *estimates*, off the one-dimensional
