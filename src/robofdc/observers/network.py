@@ -255,7 +255,7 @@ def train_torque_network(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, 
     max_iter : int
         Optimiser iterations. L-BFGS is far from converged after a few hundred: on the
         default scenario the fault-free NHVSO torque residual of joint 1 is 0.19 N*m rms
-        after 400 iterations and 0.075 N*m after 3000 (sampled every 8th tick, as fast),
+        after 400 iterations and 0.07-0.09 N*m after 3000 (sampled every 8th tick, as fast),
         against a 0.2 N*m actuator fault.
     solver : str
         scikit-learn solver (``"lbfgs"`` or ``"adam"``).
