@@ -263,7 +263,7 @@ def train_torque_network(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, 
         L2 penalty (weight decay). It bounds the network's slopes off the training
         trajectory, where the observers evaluate it: with 1e-4 and 3000 iterations the
         ANHVSO (whose fuzzy factor triples its gains) fell into a limit cycle with the
-        network of some training seeds (fault-free torque residual 2-4 N*m rms instead
+        network of some training seeds (fault-free torque residual 1.2-3.3 N*m rms instead
         of 0.1 on joints 1-3); 1e-3 removed it on the seeds checked.
     augment : int
         Copies of each sample with jittered inputs added to the training set (0: none).
