@@ -167,9 +167,9 @@ class DiagnosisSettings:
         window = self.ticks(rate_hz)[0]
         return min(window, max(1, int(round(self.min_fault_s * rate_hz))))
 
-    def run_steps(self, n_steps: int, rate_hz: float) -> int:
-        """Ticks a data-set run needs: onset labels use nothing after the last onset
-        window, so runs end at ``onset_max_s + window_s`` (at most ``n_steps``)."""
+    def max_run_steps(self, n_steps: int, rate_hz: float) -> int:
+        """Ticks the longest data-set run needs: onset labels use nothing after the last
+        onset window, so runs end at ``onset_max_s + window_s`` (at most ``n_steps``)."""
         if self.labels != "onset":
             return n_steps
         window = self.ticks(rate_hz)[0]
@@ -286,7 +286,7 @@ def design_runs(scenario: Scenario, settings: DiagnosisSettings, samples: int, s
     n_per_class = samples // len(CLASSES)
     sim = scenario.simulation
     dt = sim.dt
-    n_steps = settings.run_steps(sim.n_steps, sim.rate_hz)
+    n_steps = settings.max_run_steps(sim.n_steps, sim.rate_hz)
     window, hop, warm = settings.ticks(sim.rate_hz)
     check_time_base(scenario, settings)
     onset_labels = settings.labels == "onset"
