@@ -234,8 +234,7 @@ def _seeds(seed: int, n: int) -> list[np.random.SeedSequence]:
 
 
 def _candidates(fault_class: np.ndarray, onset_tick: np.ndarray, n_steps: int, window: int,
-                hop: int, warm: int, fault_ticks: int | None = None,
-                run_steps: np.ndarray | None = None
+                hop: int, warm: int, fault_ticks: int | None = None
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Candidate windows of runs: (run, start, label), vectorised over runs.
 
@@ -243,7 +242,6 @@ def _candidates(fault_class: np.ndarray, onset_tick: np.ndarray, n_steps: int, w
     onset). Otherwise onset labels: a fault window holds the onset tick and at least
     ``fault_ticks`` faulty ticks (``start <= onset <= start + window - fault_ticks``).
     Windows wholly before the onset are normal; every other window is left out.
-    ``run_steps`` (per run, default ``n_steps``): no window ends after its run's end.
     """
     starts = np.arange(warm, n_steps - window + 1, hop, dtype=np.int64)
     n_runs = fault_class.shape[0]
@@ -257,8 +255,6 @@ def _candidates(fault_class: np.ndarray, onset_tick: np.ndarray, n_steps: int, w
         after = (cls > 0) & (s <= on) & (on <= s + window - fault_ticks)
     before = (cls == 0) | (s + window <= on)
     keep = after | before
-    if run_steps is not None:
-        keep &= s + window <= run_steps[run]
     label = np.where(after, cls, 0).astype(np.int8)
     return run[keep], s[keep], label[keep]
 
@@ -341,12 +337,13 @@ def design_runs(scenario: Scenario, settings: DiagnosisSettings, samples: int, s
         # Nothing after a fault run's last onset window is used: order the runs by the
         # ticks they need so that each simulated chunk stops near its runs' own ends
         # (a fifth fewer ticks at the defaults than simulating every run to the end).
+        # Every kept window of a fault run ends by onset + window, inside its run.
         run_steps = np.where(rc > 0, np.minimum(onset_tick + window + 1, n_steps), n_steps)
         order = np.argsort(run_steps, kind="stable")
         specs = [specs[i] for i in order]
         rc, onset_tick, run_steps = rc[order], onset_tick[order], run_steps[order]
         run, start, label = _candidates(rc, onset_tick, n_steps, window, hop, warm,
-                                        fault_ticks, run_steps)
+                                        fault_ticks)
     else:
         run_steps = np.full(rc.shape, n_steps, dtype=np.int64)
 
