@@ -23,7 +23,7 @@ import numba
 import numpy as np
 
 from robofdc.fuzzy import FuzzySystem, evaluate_batch, evaluate_scalar, table1_anhvso, table2_pd
-from robofdc.fuzzy.tables import to_skfuzzy
+from robofdc.fuzzy.system import to_skfuzzy
 
 N_BATCH = 6000  # 1000 robots x 6 joints
 N_SKFUZZY = 15  # scikit-fuzzy takes about 20 ms per evaluation

@@ -1,7 +1,7 @@
 """Tests of the Mamdani engine and the paper's rule tables (robofdc.fuzzy).
 
 Reference: scikit-fuzzy's ``ControlSystem`` / ``ControlSystemSimulation`` built from
-the same universes, sets, rules and output grid (``robofdc.fuzzy.tables.to_skfuzzy``).
+the same universes, sets, rules and output grid (``robofdc.fuzzy.system.to_skfuzzy``).
 Both compute the centroid of the same piecewise-linear aggregated set, so they differ
 by floating-point rounding only (about 1e-15 of the output range measured); the
 tolerance asked of the engine is 1e-6 of the output range, and the tests assert
@@ -42,8 +42,8 @@ from robofdc.fuzzy.tables import (
     TABLE2_PRINTED_HEADERS,
     TABLE2_RULES,
     rules_from_labels,
-    to_skfuzzy,
 )
+from robofdc.fuzzy.system import to_skfuzzy
 
 try:
     from skfuzzy import control as ctrl  # needs networkx as well

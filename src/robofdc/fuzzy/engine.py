@@ -93,7 +93,7 @@ _EPS = float(np.finfo(np.float64).eps)
 class CompiledFuzzy(NamedTuple):
     """A fuzzy system as arrays, the argument of the compiled evaluation functions.
 
-    Built by :meth:`robofdc.fuzzy.tables.FuzzySystem.compiled`; not meant to be
+    Built by :meth:`robofdc.fuzzy.system.FuzzySystem.compiled`; not meant to be
     assembled by hand. ``n_e``, ``n_de`` are the numbers of input sets, ``n_out`` the
     number of output sets and ``n_points`` the size of the output grid.
 
@@ -537,7 +537,7 @@ def evaluate(system, e, e_dot) -> np.ndarray:
     Parameters
     ----------
     system : FuzzySystem or CompiledFuzzy
-        The rule table (:class:`robofdc.fuzzy.tables.FuzzySystem`) or its arrays.
+        The rule table (:class:`robofdc.fuzzy.system.FuzzySystem`) or its arrays.
     e : float or array_like of shape (...)
         Error, in the unit of the system's first input. Values outside its universe
         are clamped to the edge (saturating controller).
