@@ -26,7 +26,7 @@ def _median_us(fn, n: int) -> tuple[float, float]:
 def run(report: dict, quick: bool = False) -> dict:
     from robofdc.control.bvsc import RealTimeLoop
     from robofdc.control.registry import make_controller
-    from robofdc.experiments.simulate import build_models
+    from robofdc.scenario import build_models
     from robofdc.observers import observer_bank
     from robofdc.scenario import Scenario
     from robofdc.trajectory import Reference

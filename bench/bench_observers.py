@@ -22,9 +22,9 @@ import time
 
 import numpy as np
 
-from robofdc.experiments.simulate import build_models, run_scenario
+from robofdc.experiments.simulate import run_scenario
 from robofdc.observers import TorqueNetwork, observer_bank
-from robofdc.scenario import Scenario, SimulationSettings
+from robofdc.scenario import Scenario, SimulationSettings, build_models
 
 N_RUNS = 200
 DURATION_S = 2.0

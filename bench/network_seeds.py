@@ -29,11 +29,13 @@ import numpy as np
 def residual_rms(seed: int, **train_kw) -> tuple[np.ndarray, np.ndarray, float]:
     """``(NHVSO rms, ANHVSO rms, fit seconds)`` for one diagnosis seed, (6,) N*m each."""
     from robofdc.config import load_scenario
+    from robofdc.control import baseline_controller
     from robofdc.experiments import diagnose as D
-    from robofdc.experiments.simulate import baseline_controller, build_models
     from robofdc.faults import FaultSpec
     from robofdc.observers import ObserverGains, observer_bank, train_torque_network
-    from robofdc.sim import run_observer
+    from robofdc.scenario import build_models
+    from robofdc.seeds import sub_seed
+    from robofdc.sim import run_observer, simulate_scenario
 
     sc, _ = load_scenario(None)
     plant, nominal = build_models(sc)
@@ -41,11 +43,11 @@ def residual_rms(seed: int, **train_kw) -> tuple[np.ndarray, np.ndarray, float]:
     dt = sc.simulation.dt
     warm = D.DiagnosisSettings().ticks(sc.simulation.rate_hz)[2]
     normal = FaultSpec(kind="none", onset_s=0.0)
-    tr = D._simulate(sc, [normal] * 16, D._sub_seed(seed, 4), plant, ctrl)
+    tr = simulate_scenario(sc, [normal] * 16, sub_seed(seed, 4), plant, ctrl)
     t0 = time.perf_counter()
     net = train_torque_network(nominal, tr.y, tr.tau_meas, dt, **train_kw)
     fit_s = time.perf_counter() - t0
-    te = D._simulate(sc, [normal] * 8, D._sub_seed(seed, 99), plant, ctrl)
+    te = simulate_scenario(sc, [normal] * 8, sub_seed(seed, 99), plant, ctrl)
     bank = dict(observer_bank(nominal, net, ObserverGains()))
     out = []
     for name in ("NHVSO", "ANHVSO"):

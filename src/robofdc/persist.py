@@ -303,8 +303,8 @@ def load_model(path: str | Path) -> DiagnosisModel:
     """
     from robofdc.config import build_sections, scenario_from_sections
     from robofdc.experiments.diagnose import config_schema
-    from robofdc.experiments.simulate import build_models
     from robofdc.observers import TorqueNetwork, observer_bank
+    from robofdc.scenario import build_models
     p = Path(path)
     try:
         size = p.stat().st_size

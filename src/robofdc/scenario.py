@@ -131,3 +131,18 @@ class Scenario:
     noise: NoiseSpec = field(default_factory=NoiseSpec)
     model: ModelMismatch = field(default_factory=ModelMismatch)
     controller: BaselineControl = field(default_factory=BaselineControl)
+
+
+def build_models(scenario: Scenario):
+    """The plant (full PUMA 560: motor inertia, friction) and the nominal model the
+    scenario's ``[model]`` mismatch gives (what observers and controllers use).
+
+    Returns
+    -------
+    plant, nominal : RobotModel
+    """
+    # imported here: the configuration layer (robofdc.config) imports this module and
+    # should not load Pinocchio and numba to read a TOML file
+    from robofdc.robots import puma560
+    plant = puma560(motor_inertia=True, friction=True)
+    return plant, scenario.model.apply(plant)

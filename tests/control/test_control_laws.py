@@ -13,7 +13,7 @@ from robofdc.control.mfbvsc import MFBVSC
 from robofdc.control.registry import CONTROLLERS, make_controller, parse_controllers
 from robofdc.control.vsc import VSC
 from robofdc.errors import ConfigError
-from robofdc.experiments.simulate import build_models
+from robofdc.scenario import build_models
 from robofdc.faults import FaultBatch, FaultSpec
 from robofdc.fuzzy import evaluate, table2_pd
 from robofdc.scenario import Scenario

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from robofdc.control.registry import CONTROLLERS, make_controller
-from robofdc.experiments.simulate import build_models
+from robofdc.scenario import build_models
 from robofdc.faults import FAULT_KINDS, FaultBatch, FaultSpec
 from robofdc.observers import observer_bank
 from robofdc.scenario import Scenario

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from robofdc.errors import ConfigError
-from robofdc.experiments.simulate import build_models, run_scenario
+from robofdc.experiments.simulate import run_scenario
 from robofdc.faults import FaultSpec
 from robofdc.observers import TorqueNetwork, observer_bank, train_torque_network
 from robofdc.observers.network import bipolar_sigmoid, network_torque
-from robofdc.scenario import Scenario, SimulationSettings
+from robofdc.scenario import Scenario, SimulationSettings, build_models
 
 DT = 1e-3
 

@@ -7,13 +7,13 @@ import functools
 import numpy as np
 import pytest
 
-from robofdc.experiments.simulate import build_models, run_scenario
+from robofdc.experiments.simulate import run_scenario
 from robofdc.faults import FaultBatch, FaultSpec
 from robofdc.observers import ObserverGains, TorqueNetwork, observer_bank
 from robofdc.robots import puma560
-from robofdc.scenario import NoiseSpec, Scenario, SimulationSettings
+from robofdc.scenario import NoiseSpec, Scenario, SimulationSettings, build_models
 from robofdc.sim import run_observer, simulate
-from robofdc.experiments.simulate import baseline_controller
+from robofdc.control import baseline_controller
 
 DT = 1e-3
 

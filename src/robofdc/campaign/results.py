@@ -19,7 +19,7 @@ A swept parameter with at most :data:`MAX_LEVELS` distinct values is reported pe
 value; one with more (a random design) in :data:`N_BINS` bins of equal counts, each
 reported at the median of its values.
 
-Figures (one colour per observer, :data:`robofdc.experiments.diagnose.OBSERVER_COLORS`):
+Figures (one colour per observer, :data:`robofdc.plotstyle.OBSERVER_COLORS`):
 ``vs_<key>.png`` for every swept key (classifier accuracy, detection delay,
 false-alarm fraction and isolation accuracy against the key) and ``roc.png``.
 """
@@ -39,6 +39,7 @@ from robofdc.campaign.tasks import PARAM_COLUMNS, shard_path
 from robofdc.detection import roc_from_histograms
 from robofdc.faults import CLASSES
 from robofdc.io import atomic_outputs
+from robofdc.plotstyle import OBSERVER_COLORS
 
 MAX_LEVELS = 12
 N_BINS = 6
@@ -186,7 +187,6 @@ def _fig_vs(doc: dict, key: str, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from robofdc.experiments.diagnose import OBSERVER_COLORS
     entry = doc["by_parameter"][key]
     labels = entry["levels"]
     numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in labels)
@@ -213,7 +213,6 @@ def _fig_roc(curves: dict, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from robofdc.experiments.diagnose import OBSERVER_COLORS
     fig, ax = plt.subplots(figsize=(5.5, 5), constrained_layout=True)
     for name, (fpr, tpr, auc) in curves.items():
         ax.plot(fpr, tpr, color=OBSERVER_COLORS.get(name, "k"),

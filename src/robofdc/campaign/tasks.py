@@ -31,7 +31,8 @@ import pyarrow.parquet as pq
 from robofdc.campaign.design import Campaign, point_scenario
 from robofdc.detection import (Calibration, calibrate, magnitude_error, run_metrics,
                                window_energies, window_labels)
-from robofdc.faults import CLASSES, FaultBatch, FaultSpec
+from robofdc.faults import CLASSES, FaultSpec
+from robofdc.seeds import sub_seed
 
 #: Effective scenario parameters recorded in every shard row, with units.
 PARAM_COLUMNS: dict[str, str] = {
@@ -60,12 +61,6 @@ def shard_path(out_dir: str | Path, index: int) -> Path:
     return Path(out_dir) / SHARDS / f"point-{index:06d}.parquet"
 
 
-def sub_seed(seed: int, *key: int) -> int:
-    """A seed derived from ``seed`` and an integer key (setup stages)."""
-    return int(np.random.SeedSequence([seed, *key]).generate_state(1, dtype=np.uint64)[0]
-               % (2**63 - 1))
-
-
 def _atomic_write_bytes(path: Path, write) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -87,21 +82,17 @@ def _atomic_write_bytes(path: Path, write) -> None:
 
 def simulate_specs(scenario, specs, seed: int):
     """Closed-loop runs of ``specs`` (one per run) under ``scenario``; SimResult."""
-    from robofdc.experiments.simulate import baseline_controller, build_models
-    from robofdc.sim import simulate
+    from robofdc.control import baseline_controller
+    from robofdc.scenario import build_models
+    from robofdc.sim import simulate_scenario
     plant, nominal = build_models(scenario)
     scenario.trajectory.check_limits(plant.q_min, plant.q_max)
-    sim = scenario.simulation
     specs = list(specs)
-    # robofdc.sim.simulate starts a batch of ONE run from a read-only broadcast view
-    # (see experiments.diagnose._simulate): simulate two copies and keep run 0, whose
-    # noise does not depend on the batch size.
+    # robofdc.sim.simulate starts a batch of ONE run from a read-only broadcast view:
+    # simulate two copies and keep run 0, whose noise does not depend on the batch size.
     pad = len(specs) == 1
-    res = simulate(plant, baseline_controller(scenario, nominal), scenario.trajectory,
-                   FaultBatch.from_specs(specs * 2 if pad else specs, plant.n_joints),
-                   dt=sim.dt, n_steps=sim.n_steps, seed=seed,
-                   position_std=scenario.noise.position_std,
-                   torque_std=scenario.noise.torque_std)
+    res = simulate_scenario(scenario, specs * 2 if pad else specs, seed, plant,
+                            baseline_controller(scenario, nominal))
     if pad:
         res = res._replace(**{k: getattr(res, k)[:1] for k in
                               ("q", "qd", "y", "tau", "tau_meas", "fault_class", "fault_joint")})

@@ -3,7 +3,7 @@
 
 from robofdc.control.amfbvsc import AMFBVSC
 from robofdc.control.bvsc import BVSC, BVSCState, RealTimeLoop
-from robofdc.control.ctc import ComputedTorquePID
+from robofdc.control.ctc import ComputedTorquePID, baseline_controller
 from robofdc.control.fbvsc import FBVSC
 from robofdc.control.gains import (AdaptiveGains, BacksteppingGains, ControlSettings,
                                    FuzzyPIDGains, ObserverFeedbackGains, VSCGains)
@@ -14,4 +14,4 @@ from robofdc.control.vsc import VSC, VSCState
 __all__ = ["AMFBVSC", "AdaptiveGains", "BVSC", "BVSCState", "BacksteppingGains", "CONTROLLERS",
            "ComputedTorquePID", "ControlSettings", "FBVSC", "FuzzyPIDGains", "MFBVSC",
            "ObserverFeedbackGains", "RealTimeLoop", "VSC", "VSCGains", "VSCState",
-           "make_controller", "parse_controllers"]
+           "baseline_controller", "make_controller", "parse_controllers"]

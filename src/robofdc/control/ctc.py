@@ -102,3 +102,17 @@ class ComputedTorquePID:
         kernel(self.model.params, y, state.y_prev, state.v_hat, state.e_int, qr, qdr, qddr,
                3.0 * w * w, 3.0 * w, w ** 3, dt / (tf + dt), dt, v, e, tau, a)
         return CTCState(y.copy(), v, e), tau
+
+
+def baseline_controller(scenario, nominal: RobotModel) -> ComputedTorquePID:
+    """The loop's baseline controller of a scenario: computed-torque PID on ``nominal``
+    with the gains of ``scenario.controller`` (the ``[controller]`` section).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    nominal : RobotModel
+        Nominal model (never the plant), e.g. from :func:`robofdc.scenario.build_models`.
+    """
+    c = scenario.controller
+    return ComputedTorquePID(nominal, c.bandwidth_rad_s, c.velocity_cutoff_hz)

@@ -41,7 +41,8 @@ from robofdc.control.registry import (CONTROLLERS, NEEDS_OBSERVER, make_controll
 from robofdc.errors import bad
 from robofdc.faults import FaultBatch
 from robofdc.io import atomic_outputs
-from robofdc.scenario import Scenario
+from robofdc.plotstyle import CONTROLLER_COLORS
+from robofdc.scenario import Scenario, build_models
 from robofdc.sim import simulate
 
 #: Configuration sections this experiment adds (``[control]``).
@@ -49,11 +50,6 @@ CONFIG_SECTIONS = {"control": ControlSettings}
 
 #: Faulty conditions, in the paper's order (Eq. 59-61).
 FAULTS: tuple[str, ...] = ("actuator", "sensor", "actuator-sensor")
-#: One colour per controller, used in every figure.
-#: One colour per controller, distinct from the observers' (orange, purple, green, blue:
-#: ``robofdc.experiments.diagnose.OBSERVER_COLORS``) and from normal/faulty (grey/red).
-COLOURS = {"VSC": "tab:olive", "BVSC": "tab:brown", "FBVSC": "tab:pink",
-           "MFBVSC": "tab:cyan", "AMFBVSC": "black"}
 #: The controllers of Figs. 8-11.
 FIGURE_CONTROLLERS = ("AMFBVSC", "FBVSC", "BVSC")
 
@@ -146,7 +142,6 @@ def run_control_experiment(scenario: Scenario, settings: ControlSettings | None 
         ``{"metrics": controller -> condition -> metric -> list per joint (or scalar),
         "meta": {...}}`` (plus ``"runs"``).
     """
-    from robofdc.experiments.simulate import build_models
     from robofdc.observers import observer_bank
 
     settings = settings or ControlSettings()
@@ -335,9 +330,9 @@ def plot_tracking(runs: dict, shown: Sequence[str], meta: dict, path: Path) -> N
         ax_q.plot(first.t, np.rad2deg(first.q_ref[:, j]), color="k", lw=1.0, ls=":",
                   label="reference")
         for name in shown:
-            r = runs[name][0]
-            ax_q.plot(r.t, np.rad2deg(r.q[i, :, j]), color=COLOURS[name], lw=1.0, label=name)
-            ax_e.plot(r.t, 1e3 * (r.q[i, :, j] - r.q_ref[:, j]), color=COLOURS[name], lw=0.8,
+            r, colour = runs[name][0], CONTROLLER_COLORS[name]
+            ax_q.plot(r.t, np.rad2deg(r.q[i, :, j]), color=colour, lw=1.0, label=name)
+            ax_e.plot(r.t, 1e3 * (r.q[i, :, j] - r.q_ref[:, j]), color=colour, lw=0.8,
                       label=name)
         for ax in (ax_q, ax_e):
             ax.axvline(meta["onset_s"], color="r", lw=0.8, ls="--")
@@ -362,8 +357,8 @@ def plot_difference(runs: dict, shown: Sequence[str], meta: dict, cond: str, pat
     fig, ax = plt.subplots(figsize=(9, 3.6), constrained_layout=True)
     for name in shown:
         r, nrm = runs[name]
-        ax.plot(r.t, 1e3 * (r.q[i, :, j] - nrm.q[i, :, j]), color=COLOURS[name], lw=1.0,
-                label=name)
+        ax.plot(r.t, 1e3 * (r.q[i, :, j] - nrm.q[i, :, j]), color=CONTROLLER_COLORS[name],
+                lw=1.0, label=name)
     ax.axvline(meta["onset_s"], color="r", lw=0.8, ls="--", label="fault onset")
     ax.set_xlabel("time [s]")
     ax.set_ylabel(f"q{j + 1},faulty - q{j + 1},normal [mrad]")

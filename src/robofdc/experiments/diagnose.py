@@ -47,18 +47,17 @@ from robofdc.classify import (BASELINES, KERNELS, LOSSES, class_accuracy, confus
                               make_baseline, make_svm)
 from robofdc.config import SCENARIO_SECTIONS, as_dict, to_toml
 from robofdc.errors import bad
-from robofdc.faults import CLASSES, FaultBatch, FaultSpec
+from robofdc.faults import CLASSES, FaultSpec
 from robofdc.features import FEATURE_NAMES, energy_at, residual_channels
 from robofdc.io import atomic_outputs, write_table
 from robofdc.params import (check_bool, check_choice, check_int, check_real, param,
                             set_field)
+from robofdc.plotstyle import OBSERVER_COLORS
 from robofdc.scenario import Scenario
+from robofdc.seeds import sub_seed
 
 #: Observers compared, in the order of the paper's discussion.
 OBSERVERS: tuple[str, ...] = ("VSO", "HVSO", "NHVSO", "ANHVSO")
-#: One colour per observer, used by every figure.
-OBSERVER_COLORS: dict[str, str] = {"VSO": "tab:orange", "HVSO": "tab:purple",
-                                   "NHVSO": "tab:green", "ANHVSO": "tab:blue"}
 #: Splits.
 SPLITS: tuple[str, ...] = ("run", "random")
 #: Which windows of a fault run carry its fault label (``[diagnosis] labels``).
@@ -491,24 +490,6 @@ class Dataset(NamedTuple):
     observers: dict | None = None
 
 
-def _simulate(scenario: Scenario, specs, seed: int, plant, controller,
-              n_steps: int | None = None):
-    from robofdc.sim import simulate
-    sim = scenario.simulation
-    specs = list(specs)
-    res = simulate(plant, controller, scenario.trajectory,
-                   FaultBatch.from_specs(specs, plant.n_joints),
-                   dt=sim.dt, n_steps=sim.n_steps if n_steps is None else n_steps, seed=seed,
-                   position_std=scenario.noise.position_std,
-                   torque_std=scenario.noise.torque_std)
-    return res
-
-
-def _sub_seed(seed: int, *key: int) -> int:
-    return int(np.random.SeedSequence([seed, *key]).generate_state(1, dtype=np.uint64)[0]
-               % (2**63 - 1))
-
-
 def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: int, seed: int,
                      *, observer_factory: ObserverFactory | None = None, gains=None,
                      progress: Callable[[str], None] | None = None) -> Dataset:
@@ -534,8 +515,9 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
     -------
     Dataset
     """
-    from robofdc.experiments.simulate import baseline_controller, build_models
-    from robofdc.sim import run_observer
+    from robofdc.control import baseline_controller
+    from robofdc.scenario import build_models
+    from robofdc.sim import run_observer, simulate_scenario
 
     say = progress or (lambda msg: None)
     timings: dict[str, float] = {}
@@ -549,7 +531,7 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
     # Fault-free training runs of the network: their own noise seed, not in the data.
     t = time.perf_counter()
     train_specs = [FaultSpec(kind="none", onset_s=0.0)] * settings.nn_train_runs
-    tr = _simulate(scenario, train_specs, _sub_seed(seed, 4), plant, controller)
+    tr = simulate_scenario(scenario, train_specs, sub_seed(seed, 4), plant, controller)
     timings["nn_train_sim_s"] = time.perf_counter() - t
     t = time.perf_counter()
     if observer_factory is None:
@@ -583,7 +565,8 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
         steps = int(design.run_steps[r0:r1].max())
         if ci == 0:  # the figure runs need the whole run
             steps = design.n_steps
-        res = _simulate(scenario, specs, _sub_seed(seed, 5, ci), plant, controller, steps)
+        res = simulate_scenario(scenario, specs, sub_seed(seed, 5, ci), plant, controller,
+                                steps)
         if ci == 0:
             k = r1 - r0
             ex_res = res._replace(**{f: getattr(res, f)[k:] for f in _RUN_FIELDS})

@@ -511,11 +511,12 @@ def detection_experiment(scenario, settings, *, seed: int, network=None, observe
         delays in s, false alarms in 1/s and as a fraction, magnitude errors in N*m.
     """
     from robofdc import detection as det
-    from robofdc.experiments.diagnose import _simulate, _sub_seed
-    from robofdc.experiments.simulate import baseline_controller, build_models
+    from robofdc.control import baseline_controller
     from robofdc.faults import FaultSpec
     from robofdc.observers import observer_bank
-    from robofdc.sim import run_observer
+    from robofdc.scenario import build_models
+    from robofdc.seeds import sub_seed
+    from robofdc.sim import run_observer, simulate_scenario
 
     sim = scenario.simulation
     dt = sim.dt
@@ -544,7 +545,7 @@ def detection_experiment(scenario, settings, *, seed: int, network=None, observe
             progress(done, total)
 
     def residuals(run_specs, key):
-        res = _simulate(scenario, run_specs, _sub_seed(seed, 12, key), plant, controller)
+        res = simulate_scenario(scenario, run_specs, sub_seed(seed, 12, key), plant, controller)
         out = run_observer(obs, res.y, res.tau_meas, dt)
         tick()
         return out

@@ -10,23 +10,11 @@ import numpy as np
 
 from robofdc import __version__
 from robofdc.config import SCENARIO_SECTIONS, to_toml
-from robofdc.control import ComputedTorquePID
-from robofdc.faults import CLASSES, FaultBatch, FaultSpec
+from robofdc.control import baseline_controller
+from robofdc.faults import CLASSES, FaultSpec
 from robofdc.io import atomic_outputs, write_table
-from robofdc.robots import RobotModel, puma560
-from robofdc.scenario import Scenario
-from robofdc.sim import SimResult, simulate
-
-
-def build_models(scenario: Scenario) -> tuple[RobotModel, RobotModel]:
-    """The plant (full PUMA 560) and the nominal model the scenario's mismatch gives."""
-    plant = puma560(motor_inertia=True, friction=True)
-    return plant, scenario.model.apply(plant)
-
-
-def baseline_controller(scenario: Scenario, nominal: RobotModel) -> ComputedTorquePID:
-    c = scenario.controller
-    return ComputedTorquePID(nominal, c.bandwidth_rad_s, c.velocity_cutoff_hz)
+from robofdc.scenario import Scenario, build_models
+from robofdc.sim import SimResult, simulate_scenario
 
 
 def run_scenario(scenario: Scenario, fault: FaultSpec | None = None, runs: int | None = None,
@@ -40,11 +28,8 @@ def run_scenario(scenario: Scenario, fault: FaultSpec | None = None, runs: int |
     sim = scenario.simulation
     n_runs = sim.runs if runs is None else runs
     spec = scenario.fault if fault is None else fault
-    faults = FaultBatch.from_specs([spec] * n_runs, plant.n_joints)
-    return simulate(plant, baseline_controller(scenario, nominal), scenario.trajectory, faults,
-                    dt=sim.dt, n_steps=sim.n_steps, seed=sim.seed,
-                    position_std=scenario.noise.position_std,
-                    torque_std=scenario.noise.torque_std, progress=progress)
+    return simulate_scenario(scenario, [spec] * n_runs, sim.seed, plant,
+                             baseline_controller(scenario, nominal), progress=progress)
 
 
 def result_columns(res: SimResult) -> dict[str, np.ndarray]:

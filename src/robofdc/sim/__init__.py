@@ -1,6 +1,7 @@
 """Closed-loop simulation: plant integration, measurement, plug-in interfaces, loops."""
 
 from robofdc.sim.interfaces import Controller, Observer, ObserverOutput
-from robofdc.sim.loop import SimResult, run_observer, simulate
+from robofdc.sim.loop import SimResult, run_observer, simulate, simulate_scenario
 
-__all__ = ["Controller", "Observer", "ObserverOutput", "SimResult", "run_observer", "simulate"]
+__all__ = ["Controller", "Observer", "ObserverOutput", "SimResult", "run_observer", "simulate",
+           "simulate_scenario"]

@@ -136,6 +136,42 @@ def simulate(plant: RobotModel, controller: Controller, trajectory: SinusoidTraj
                           progress)
 
 
+def simulate_scenario(scenario, specs, seed: int, plant: RobotModel, controller: Controller,
+                      n_steps: int | None = None,
+                      progress: Callable[[int], None] | None = None) -> SimResult:
+    """Closed-loop runs of a scenario, one per fault specification.
+
+    The scenario gives the reference, the time base and the measurement noise; run
+    ``r`` carries ``specs[r]``. A thin layer over :func:`simulate`.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    specs : sequence of FaultSpec
+        One per run.
+    seed : int
+        Seed of the measurement noise.
+    plant : RobotModel
+        The simulated robot (e.g. from :func:`robofdc.scenario.build_models`).
+    controller : Controller
+    n_steps : int, optional
+        Recorded ticks (default ``scenario.simulation.n_steps``).
+    progress : callable, optional
+        As for :func:`simulate`.
+
+    Returns
+    -------
+    SimResult
+    """
+    sim = scenario.simulation
+    specs = list(specs)
+    return simulate(plant, controller, scenario.trajectory,
+                    FaultBatch.from_specs(specs, plant.n_joints),
+                    dt=sim.dt, n_steps=sim.n_steps if n_steps is None else n_steps, seed=seed,
+                    position_std=scenario.noise.position_std,
+                    torque_std=scenario.noise.torque_std, progress=progress)
+
+
 def _simulate_runs(plant, controller, trajectory, faults, run_index, dt, n_steps, seed,
                    position_std, torque_std, observers, feedback, substeps, record,
                    progress) -> SimResult:
