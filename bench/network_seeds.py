@@ -30,7 +30,7 @@ def residual_rms(seed: int, **train_kw) -> tuple[np.ndarray, np.ndarray, float]:
     """``(NHVSO rms, ANHVSO rms, fit seconds)`` for one diagnosis seed, (6,) N*m each."""
     from robofdc.config import load_scenario
     from robofdc.control import baseline_controller
-    from robofdc.experiments import diagnose as D
+    from robofdc.diagnosis import DiagnosisSettings
     from robofdc.faults import FaultSpec
     from robofdc.observers import ObserverGains, observer_bank, train_torque_network
     from robofdc.scenario import build_models
@@ -41,7 +41,7 @@ def residual_rms(seed: int, **train_kw) -> tuple[np.ndarray, np.ndarray, float]:
     plant, nominal = build_models(sc)
     ctrl = baseline_controller(sc, nominal)
     dt = sc.simulation.dt
-    warm = D.DiagnosisSettings().ticks(sc.simulation.rate_hz)[2]
+    warm = DiagnosisSettings().ticks(sc.simulation.rate_hz)[2]
     normal = FaultSpec(kind="none", onset_s=0.0)
     tr = simulate_scenario(sc, [normal] * 16, sub_seed(seed, 4), plant, ctrl)
     t0 = time.perf_counter()

@@ -47,7 +47,7 @@ SCENARIO_SECTIONS: dict[str, type] = {
 
 
 #: Modules whose ``CONFIG_SECTIONS`` mapping adds sections to :func:`full_schema`.
-SECTION_PROVIDERS: tuple[str, ...] = ("robofdc.observers", "robofdc.experiments.diagnose",
+SECTION_PROVIDERS: tuple[str, ...] = ("robofdc.observers", "robofdc.diagnosis",
                                      "robofdc.campaign",
                                      "robofdc.experiments.control")
 

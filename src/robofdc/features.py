@@ -8,7 +8,7 @@ window: the position residual (rad, Eq. 22) of joints 1..6, then the torque resi
 in (N*m)^2.
 
 Windows are counted in **ticks** (control periods) here; the configuration edge
-(:class:`robofdc.experiments.diagnose.DiagnosisSettings`) states them in seconds and
+(:class:`robofdc.diagnosis.DiagnosisSettings`) states them in seconds and
 converts once. Energies come from one cumulative sum per channel, so all windows of
 all runs cost two gathers, not a Python loop over windows.
 """

@@ -21,7 +21,8 @@ File format (``format_version`` 1): a ZIP container holding exactly
   ``allow_pickle=False``;
 * ``svm/<observer>.skops`` -- the scikit-learn pipeline in skops' format, loaded only
   after :func:`skops.io.get_untrusted_types` shows no type outside skops' defaults and
-  :data:`TRUSTED_TYPES`.
+  :data:`TRUSTED_TYPES` (:func:`load_classifier_bytes`; the campaign's stored
+  classifiers go through the same check).
 
 Nothing is ever unpickled. A file that is not such a container, has a member too many
 or too few, fails a checksum, or holds any other type is refused with a one-line
@@ -53,16 +54,19 @@ FORMAT_VERSION = 1
 DEFAULT_OBSERVER = "ANHVSO"
 #: Largest model file read, bytes (a guard against zip bombs; a model is ~100 kB).
 MAX_MODEL_BYTES = 256 * 2**20
-
-
-def trusted_types() -> tuple[str, ...]:
-    """Types trusted in a stored classifier besides skops' defaults.
-
-    The campaign's list (:data:`robofdc.campaign.tasks.TRUSTED_TYPES`), so that the
-    two stores of the same pipelines cannot drift apart.
-    """
-    from robofdc.campaign.tasks import TRUSTED_TYPES
-    return tuple(TRUSTED_TYPES)
+#: Types trusted when loading a stored classifier, besides those skops trusts by
+#: default (scikit-learn estimators, numpy arrays and dtypes): what
+#: :func:`robofdc.classify.make_svm` builds. Any other type in a file makes
+#: :func:`load_classifier_bytes` refuse it without loading anything. Model files and
+#: the campaign's stored classifiers share this one list.
+TRUSTED_TYPES: tuple[str, ...] = (
+    "robofdc.classify.LogEnergy",
+    "sklearn.pipeline.Pipeline",
+    "sklearn.preprocessing._data.StandardScaler",
+    "sklearn.multiclass.OneVsOneClassifier",
+    "sklearn.svm._classes.LinearSVC",
+    "sklearn.kernel_approximation.Nystroem",
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -232,7 +236,7 @@ def load_classifier_bytes(data: bytes, where: str):
         Untrusted types (nothing is loaded then) or a malformed skops file.
     """
     import skops.io as sio
-    trusted = trusted_types()
+    trusted = TRUSTED_TYPES
     try:
         untrusted = [t for t in sio.get_untrusted_types(data=data) if t not in trusted]
     except Exception as exc:  # skops raises many kinds on a malformed file
@@ -302,7 +306,7 @@ def load_model(path: str | Path) -> DiagnosisModel:
         mismatch, an untrusted type in a classifier, an inconsistent manifest.
     """
     from robofdc.config import build_sections, scenario_from_sections
-    from robofdc.experiments.diagnose import config_schema
+    from robofdc.diagnosis import config_schema
     from robofdc.observers import TorqueNetwork, observer_bank
     from robofdc.scenario import build_models
     p = Path(path)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from robofdc.config import build_sections, scenario_from_sections, SCENARIO_SECTIONS
-from robofdc.experiments.diagnose import (DiagnosisSettings, design_runs, split_indices)
+from robofdc.diagnosis import (DiagnosisSettings, design_runs, split_indices)
 
 
 def _scenario(duration_s=2.0):

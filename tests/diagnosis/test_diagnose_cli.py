@@ -49,8 +49,8 @@ def stand_in_factory(nominal, y, tau, dt, gains=None):
 
 @pytest.fixture
 def tiny_config(tmp_path, monkeypatch):
-    import robofdc.experiments.diagnose as diag
-    monkeypatch.setattr(diag, "default_observers", stand_in_factory)
+    import robofdc.diagnosis.dataset as dataset
+    monkeypatch.setattr(dataset, "default_observers", stand_in_factory)
     path = tmp_path / "tiny.toml"
     path.write_text(TINY)
     return path

@@ -12,8 +12,8 @@ import pytest
 from robofdc.cli import main
 from robofdc.config import load_scenario
 from robofdc.errors import ConfigError
-from robofdc.experiments.diagnose import (_config_toml, config_schema, evaluate,
-                                          generate_dataset, split_indices)
+from robofdc.diagnosis import (config_schema, config_toml, evaluate, generate_dataset,
+                               split_indices)
 from robofdc.persist import load_model, model_from_training, model_to_bytes, save_model
 from robofdc.sim import run_observer
 
@@ -34,7 +34,7 @@ def trained(tmp_path_factory, tiny_toml):
     evaluate(data.features, data.label, train, test, settings, "linear", 1, fitted=fitted)
     model = model_from_training(scenario, settings, data.observers, fitted, data.features,
                                 data.label, train, "linear",
-                                _config_toml(scenario, settings, sections["observers"]))
+                                config_toml(scenario, settings, sections["observers"]))
     path = d / "tiny.rfdc"
     save_model(model, path)
     return {"dir": d, "cfg": cfg, "data": data, "model": model, "path": path}

@@ -14,7 +14,7 @@ def test_averages_match_the_class_values(table):
 
 
 def test_table3_agrees_with_the_diagnosis_stage_copy():
-    from robofdc.experiments.diagnose import PAPER_TABLE3
+    from robofdc.diagnosis import PAPER_TABLE3
     assert {k: dict(v) for k, v in paper.TABLE3.items()} == PAPER_TABLE3
 
 

@@ -9,7 +9,7 @@ from robofdc.experiments import reproduce as rp
 
 
 def test_scale_plans():
-    from robofdc.experiments.diagnose import PAPER_SAMPLES, QUICK_SAMPLES
+    from robofdc.diagnosis import PAPER_SAMPLES, QUICK_SAMPLES
     assert rp.scale_plan("paper").samples == PAPER_SAMPLES == 2_000_000
     assert rp.scale_plan("quick").samples == QUICK_SAMPLES
     with pytest.raises(ConfigError, match="--scale"):

@@ -185,7 +185,7 @@ class Campaign(NamedTuple):
 
 def campaign_schema() -> dict[str, type]:
     """Sections a campaign file may hold besides ``[sweep]``."""
-    from robofdc.experiments.diagnose import DiagnosisSettings
+    from robofdc.diagnosis import DiagnosisSettings
     from robofdc.observers import ObserverGains
     return {**SCENARIO_SECTIONS, "observers": ObserverGains, "diagnosis": DiagnosisSettings,
             "campaign": CampaignSettings}

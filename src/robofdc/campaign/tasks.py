@@ -40,18 +40,6 @@ PARAM_COLUMNS: dict[str, str] = {
     "fault_joint": "-", "fault_scale": "-", "actuator_Nm": "N*m", "sensor_deg": "deg",
     "onset_s": "s", "mass_scale": "-", "inertia_scale": "-",
 }
-#: Types trusted when loading a stored classifier, besides those skops trusts by
-#: default (scikit-learn estimators, numpy arrays and dtypes); any other type in the
-#: file makes :func:`load_classifier` refuse it without loading anything.
-TRUSTED_TYPES: tuple[str, ...] = (
-    "robofdc.classify.LogEnergy",
-    "sklearn.pipeline.Pipeline",
-    "sklearn.preprocessing._data.StandardScaler",
-    "sklearn.multiclass.OneVsOneClassifier",
-    "sklearn.svm._classes.LinearSVC",
-    "sklearn.kernel_approximation.Nystroem",
-)
-
 SHARDS = "shards"
 SETUP = "setup"
 
@@ -207,7 +195,7 @@ def _train_classifiers(campaign: Campaign, setup: Path, network, say) -> None:
     from sklearn.exceptions import ConvergenceWarning
 
     from robofdc.classify import make_svm
-    from robofdc.experiments.diagnose import generate_dataset
+    from robofdc.diagnosis import generate_dataset
     st = campaign.settings
     settings = _classifier_settings(campaign)
     say(f"training the classifiers on {st.classifier_samples} base-scenario windows")
@@ -228,23 +216,18 @@ def _train_classifiers(campaign: Campaign, setup: Path, network, say) -> None:
 def load_classifier(path: str | Path):
     """A classifier stored by the campaign (skops, no pickle), with explicit trusted types.
 
-    skops' default-trusted types plus :data:`TRUSTED_TYPES` are loaded; anything else
-    is refused.
+    skops' default-trusted types plus :data:`robofdc.persist.TRUSTED_TYPES` are
+    loaded; anything else is refused (:func:`robofdc.persist.load_classifier_bytes`,
+    the check model files go through).
 
     Raises
     ------
     ConfigError
-        When the file holds any other type (it is then not loaded at all).
+        When the file holds any other type (it is then not loaded at all), or is not
+        a readable skops file.
     """
-    import skops.io as sio
-
-    from robofdc.errors import ConfigError
-    data = Path(path).read_bytes()
-    untrusted = [t for t in sio.get_untrusted_types(data=data) if t not in TRUSTED_TYPES]
-    if untrusted:
-        raise ConfigError(f"{path}: expected only the trusted types {list(TRUSTED_TYPES)}, "
-                          f"got {untrusted}")
-    return sio.loads(data, trusted=list(TRUSTED_TYPES))
+    from robofdc.persist import load_classifier_bytes
+    return load_classifier_bytes(Path(path).read_bytes(), str(path))
 
 
 #: Setups loaded by this process, by (directory, design hash): a worker loads once.

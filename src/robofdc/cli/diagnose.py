@@ -10,7 +10,7 @@ from robofdc.cli.common import int_arg
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from robofdc.experiments.diagnose import QUICK_SAMPLES
+    from robofdc.diagnosis import QUICK_SAMPLES
     p = sub.add_parser("diagnose", help="fault diagnosis: observers' residual energies + SVM "
                        "(paper Table 3, Figs. 3-7)")
     p.add_argument("--config", type=Path, help="TOML configuration: scenario sections, "
@@ -44,8 +44,9 @@ def run(args: argparse.Namespace) -> int:
     from robofdc.classify import KERNELS
     from robofdc.config import load_scenario
     from robofdc.errors import bad
-    from robofdc.experiments.diagnose import (SPLITS, check_samples, check_time_base,
-                                              config_schema, format_table3, run_diagnosis)
+    from robofdc.diagnosis import (SPLITS, check_samples, check_time_base, config_schema,
+                                   format_table3)
+    from robofdc.experiments.diagnose import run_diagnosis
     from robofdc.params import check_choice
 
     if args.load_model is not None or args.input is not None:

@@ -130,7 +130,7 @@ class ScalePlan:
 
 
 def _scales() -> dict[str, ScalePlan]:
-    from robofdc.experiments.diagnose import PAPER_SAMPLES, QUICK_SAMPLES
+    from robofdc.diagnosis import PAPER_SAMPLES, QUICK_SAMPLES
     return {
         # `make run`: the stage owners' quick sizes, with the network trained on fewer
         # fault-free runs and only the CART baseline (k-NN and the MLP dominate the
@@ -168,11 +168,11 @@ def scale_plan(scale: str | ScalePlan) -> ScalePlan:
 
 def config_schema() -> dict[str, type]:
     """Every section ``robofdc reproduce`` accepts: scenario, observers, diagnosis, control."""
+    from robofdc import diagnosis
     from robofdc.config import SCENARIO_SECTIONS
     from robofdc.experiments import control as ctl_exp
-    from robofdc.experiments import diagnose as diag_exp
     from robofdc.observers import CONFIG_SECTIONS as OBS_SECTIONS
-    return {**SCENARIO_SECTIONS, **OBS_SECTIONS, **diag_exp.CONFIG_SECTIONS,
+    return {**SCENARIO_SECTIONS, **OBS_SECTIONS, **diagnosis.CONFIG_SECTIONS,
             **ctl_exp.CONFIG_SECTIONS}
 
 
@@ -367,26 +367,10 @@ def _stage_simulate(scenario, work: Path, prog: _Progress) -> dict:
             "max_torque_difference_Nm": dtau.max(axis=0).tolist()}
 
 
-def _read_dataset(path: Path) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
-    import pyarrow.parquet as pq
-
-    from robofdc.experiments.diagnose import OBSERVERS
-    from robofdc.features import FEATURE_NAMES
-    table = pq.read_table(path)
-    names = set(table.column_names)
-    label = table.column("label").to_numpy().astype(np.int8)
-    run = table.column("run").to_numpy().astype(np.int64)
-    feats = {}
-    for obs in OBSERVERS:
-        cols = [f"{obs}.{f}" for f in FEATURE_NAMES]
-        if all(c in names for c in cols):
-            feats[obs] = np.stack([table.column(c).to_numpy() for c in cols], axis=1)
-    return feats, label, run
-
-
 def _stage_diagnosis(scenario, sections, plan: ScalePlan, seed: int, work: Path,
                      prog: _Progress) -> tuple[dict, dict | None, Any]:
-    from robofdc.experiments.diagnose import default_observers, run_diagnosis
+    from robofdc.diagnosis import default_observers
+    from robofdc.experiments.diagnose import run_diagnosis
     settings = sections["diagnosis"]
     gains = sections.get("observers")
     captured: dict[str, Any] = {}
@@ -421,22 +405,13 @@ def _stage_diagnosis(scenario, sections, plan: ScalePlan, seed: int, work: Path,
 def _score_other_split(dataset: Path, settings, plan: ScalePlan, seed: int,
                        prog: _Progress) -> dict:
     """Score the same data set with the split the headline table did not use (SVM only)."""
-    from robofdc.experiments.diagnose import SPLITS, evaluate, split_indices
+    from robofdc.diagnosis import SPLITS, score_saved_dataset
     split = next(s for s in SPLITS if s != plan.split)
     if not dataset.is_file():
         return {"split": split, "skipped": "no dataset.parquet ([diagnosis] save_dataset = false)"}
     prog.say(f"diagnosis: scoring the same data set with the {split} split (SVM only)")
-    feats, label, run = _read_dataset(dataset)
-    run_class = np.zeros(int(run.max()) + 1, dtype=np.int8)
-    np.maximum.at(run_class, run, label)
-    train, test = split_indices(label, run, run_class, split, settings.test_fraction, seed)
     quiet = dataclasses.replace(settings, baselines=())
-    res = evaluate(feats, label, train, test, quiet, plan.kernel, seed)
-    return {"split": split, "kernel": plan.kernel, "train_samples": int(train.size),
-            "test_samples": int(test.size),
-            "runs_in_both": int(np.intersect1d(np.unique(run[train]),
-                                               np.unique(run[test])).size),
-            "observers": res}
+    return score_saved_dataset(dataset, quiet, split, plan.kernel, seed)
 
 
 def _stage_control(scenario, sections, plan: ScalePlan, seed: int, network, work: Path,
@@ -812,6 +787,7 @@ def reproduce(out_dir: str | Path, *, scale: str | ScalePlan = "quick", seed: in
         Bad scale, seed, configuration or output path (before any computation).
     """
     from robofdc.config import to_toml
+    from robofdc.diagnosis import check_samples, check_time_base
     from robofdc.params import check_int
     from robofdc.report import html as report_html
     from robofdc.report import paper
@@ -824,7 +800,6 @@ def reproduce(out_dir: str | Path, *, scale: str | ScalePlan = "quick", seed: in
     if final.exists() and not final.is_dir():
         raise bad("--out", "a directory", str(out_dir))
     scenario, sections = load_config(config, plan, seed)
-    from robofdc.experiments.diagnose import check_samples, check_time_base
     check_samples(plan.samples)
     check_time_base(scenario, sections["diagnosis"])
     toml = to_toml(sections)

@@ -1,0 +1,272 @@
+"""Data-set generation of the diagnosis: simulate the designed runs, run the observers,
+compute every window's residual energies.
+
+Pipeline of :func:`generate_dataset`: train the NHVSO/ANHVSO torque network on
+``nn_train_runs`` separate fault-free runs (their own noise, never the diagnosis runs)
+-> simulate the designed runs (:func:`robofdc.diagnosis.design.design_runs`) in chunks of
+``chunk_runs`` (numba-batched closed loop, baseline computed-torque PID) -> run each
+observer offline on the recorded ``(y, tau_meas)`` -> residual energies of the kept
+windows (paper Eq. 23, :mod:`robofdc.features`).
+
+The on-disk form is ``dataset.parquet`` (:func:`dataset_columns`, :func:`dataset_metadata`,
+:func:`read_dataset`).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import replace
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from robofdc.diagnosis.design import RunDesign, design_runs
+from robofdc.diagnosis.settings import OBSERVERS, DiagnosisSettings
+from robofdc.faults import CLASSES, FaultSpec
+from robofdc.features import FEATURE_NAMES, energy_at, residual_channels
+from robofdc.scenario import Scenario, build_models
+from robofdc.seeds import sub_seed
+
+#: Fault kinds of the figure runs (:func:`example_runs`), in the order of :data:`CLASSES`.
+FAULT_KINDS_ORDER = ("none", "actuator", "sensor", "actuator-sensor")
+#: Per-run fields of a SimResult (split between data-set and figure runs).
+_RUN_FIELDS = ("q", "qd", "y", "tau", "tau_meas", "fault_class", "fault_joint")
+#: ``(nominal, y, tau, dt) -> {name: Observer}``: the observers of a data set, built
+#: from fault-free runs (see :func:`default_observers`).
+ObserverFactory = Callable[[Any, np.ndarray, np.ndarray, float], Mapping[str, Any]]
+
+
+def default_observers(nominal, y: np.ndarray, tau: np.ndarray, dt: float, gains=None
+                      ) -> dict[str, Any]:
+    """The paper's four observers, the network trained on fault-free ``(y, tau)``.
+
+    Parameters
+    ----------
+    nominal : RobotModel
+        Model the observers use (never the plant).
+    y, tau : ndarray of shape (n_runs, n_steps, n_joints)
+        Measured position (rad) and torque (N*m) of fault-free runs.
+    dt : float
+        Tick period, s.
+    gains : ObserverGains, optional
+    """
+    from robofdc.observers import ObserverGains, observer_bank, train_torque_network
+    net = train_torque_network(nominal, y, tau, dt)
+    return dict(observer_bank(nominal, net, gains if gains is not None else ObserverGains()))
+
+
+class Dataset(NamedTuple):
+    """Features of every observer for the designed windows.
+
+    Attributes
+    ----------
+    features : dict of str -> ndarray of shape (n_samples, 12), float32
+        Residual energies per observer (columns :data:`FEATURE_NAMES`).
+    label, run, start : ndarray of shape (n_samples,)
+    fault_joint : ndarray of shape (n_samples,), int8
+        Faulty joint of the sample's run (0 for normal samples).
+    design : RunDesign
+    examples : dict
+        Residual series of the figure runs, per observer (see :func:`example_runs`).
+    timings : dict of str -> float
+        Seconds spent per stage.
+    observers : dict of str -> Observer
+        The observers the features come from (what :mod:`robofdc.persist` saves).
+    """
+
+    features: dict
+    label: np.ndarray
+    run: np.ndarray
+    start: np.ndarray
+    fault_joint: np.ndarray
+    design: RunDesign
+    examples: dict
+    timings: dict
+    observers: dict | None = None
+
+
+def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: int, seed: int,
+                     *, observer_factory: ObserverFactory | None = None, gains=None,
+                     progress: Callable[[str], None] | None = None) -> Dataset:
+    """Simulate the designed runs and compute every observer's residual energies.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    settings : DiagnosisSettings
+    samples : int
+        Total samples, a multiple of 4.
+    seed : int
+        Seed of the design, the noise, the network's training runs and the split.
+    observer_factory : callable, optional
+        ``(nominal, y, tau, dt) -> {name: Observer}`` built from fault-free runs;
+        default :func:`default_observers` (the paper's four).
+    gains : ObserverGains, optional
+        For the default factory.
+    progress : callable, optional
+        Called with a one-line status message.
+
+    Returns
+    -------
+    Dataset
+    """
+    from robofdc.control import baseline_controller  # numba kernels: loaded when needed
+    from robofdc.sim import run_observer, simulate_scenario
+
+    say = progress or (lambda msg: None)
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    design = design_runs(scenario, settings, samples, seed)
+    plant, nominal = build_models(scenario)
+    scenario.trajectory.check_limits(plant.q_min, plant.q_max)
+    controller = baseline_controller(scenario, nominal)
+    dt = design.dt
+
+    # Fault-free training runs of the network: their own noise seed, not in the data.
+    t = time.perf_counter()
+    train_specs = [FaultSpec(kind="none", onset_s=0.0)] * settings.nn_train_runs
+    tr = simulate_scenario(scenario, train_specs, sub_seed(seed, 4), plant, controller)
+    timings["nn_train_sim_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    if observer_factory is None:
+        observers = default_observers(nominal, tr.y, tr.tau_meas, dt, gains)
+    else:
+        observers = dict(observer_factory(nominal, tr.y, tr.tau_meas, dt))
+    del tr
+    timings["nn_train_s"] = time.perf_counter() - t
+    names = list(observers)
+    say(f"observers ready ({', '.join(names)}); simulating {len(design.specs)} runs")
+
+    # Figure runs: the scenario's [fault] joint and magnitudes, onset mid-range.
+    onset_fig = 0.5 * (settings.onset_min_s + settings.onset_max_s)
+    example_specs = [replace(scenario.fault, kind=k, onset_s=onset_fig)
+                     for k in FAULT_KINDS_ORDER]
+    ex_res = None
+    n = design.run.shape[0]
+    feats = {name: np.empty((n, len(FEATURE_NAMES)), dtype=np.float32) for name in names}
+    bounds = np.searchsorted(design.run, np.arange(0, len(design.specs) + 1))
+    sim_s = obs_s = 0.0
+    chunk = settings.chunk_runs
+    for ci, r0 in enumerate(range(0, len(design.specs), chunk)):
+        r1 = min(r0 + chunk, len(design.specs))
+        rows = slice(bounds[r0], bounds[r1])
+        if rows.stop == rows.start:
+            continue
+        t = time.perf_counter()
+        specs = design.specs[r0:r1]
+        if ci == 0:  # the figure runs ride along with the first chunk (one loop less)
+            specs = specs + example_specs
+        steps = int(design.run_steps[r0:r1].max())
+        if ci == 0:  # the figure runs need the whole run
+            steps = design.n_steps
+        res = simulate_scenario(scenario, specs, sub_seed(seed, 5, ci), plant, controller,
+                                steps)
+        if ci == 0:
+            k = r1 - r0
+            ex_res = res._replace(**{f: getattr(res, f)[k:] for f in _RUN_FIELDS})
+            res = res._replace(**{f: getattr(res, f)[:k] for f in _RUN_FIELDS})
+        sim_s += time.perf_counter() - t
+        t = time.perf_counter()
+        local = design.run[rows] - r0
+        for name, obs in observers.items():
+            out = run_observer(obs, res.y, res.tau_meas, dt)
+            ch = residual_channels(out.position_residual, out.torque_residual)
+            feats[name][rows] = energy_at(ch, local, design.start[rows], design.window)
+            del out, ch
+        obs_s += time.perf_counter() - t
+        say(f"runs {r1}/{len(design.specs)}")
+    timings["simulate_s"] = sim_s
+    timings["observers_features_s"] = obs_s
+
+    t = time.perf_counter()
+    examples = example_runs(scenario, observers, ex_res)
+    examples["onset_s"] = onset_fig
+    timings["examples_s"] = time.perf_counter() - t
+    run_joint = np.asarray([0 if s.kind == "none" else s.joint[0] for s in design.specs],
+                           dtype=np.int8)
+    fault_joint = np.where(design.label > 0, run_joint[design.run], 0).astype(np.int8)
+    timings["dataset_s"] = time.perf_counter() - t0
+    for name, f in feats.items():
+        if not np.all(np.isfinite(f)):
+            raise FloatingPointError(f"observer {name} produced non-finite residuals")
+    return Dataset(feats, design.label, design.run, design.start, fault_joint, design,
+                   examples, timings, observers)
+
+
+def example_runs(scenario: Scenario, observers: Mapping[str, Any], res) -> dict:
+    """Residuals of the figure runs (Figs. 3-5): normal and each fault with the
+    scenario's ``[fault]`` joint and magnitudes.
+
+    ``res`` holds the four runs (:data:`FAULT_KINDS_ORDER`); :func:`generate_dataset`
+    simulates them with its first chunk, with the onset at the middle of
+    ``[onset_min_s, onset_max_s]``; they are not part of the data set.
+    Returns ``{"t": (n_steps,), "joint": j, "onset_s": s, observer: {class: (pos, tau)}}``
+    with ``pos`` (rad) and ``tau`` (N*m) of shape (n_steps,): the faulty joint's residuals.
+    """
+    from robofdc.sim import run_observer
+    f = scenario.fault
+    j = f.joint[0] - 1
+    out: dict[str, Any] = {"t": res.t, "joint": f.joint[0], "onset_s": None}
+    for name, obs in observers.items():
+        o = run_observer(obs, res.y, res.tau_meas, scenario.simulation.dt)
+        out[name] = {c: (o.position_residual[i, :, j].copy(), o.torque_residual[i, :, j].copy())
+                     for i, c in enumerate(CLASSES)}
+    return out
+
+
+def dataset_columns(data: Dataset) -> dict[str, np.ndarray]:
+    """The columns of ``dataset.parquet``: one row per sample.
+
+    ``run``, ``t_start_s`` (window start, s), ``label``, ``class``, ``fault_joint`` (0
+    for normal samples), then ``<OBSERVER>.E_pos1 .. <OBSERVER>.E_tau6`` (float32,
+    rad^2 and (N*m)^2) for every observer.
+    """
+    cols: dict[str, np.ndarray] = {
+        "run": data.run.astype(np.int32), "t_start_s": data.start * data.design.dt,
+        "label": data.label, "class": np.asarray(CLASSES)[data.label],
+        "fault_joint": data.fault_joint}
+    for name, X in data.features.items():
+        for k, f in enumerate(FEATURE_NAMES):
+            cols[f"{name}.{f}"] = X[:, k]
+    return cols
+
+
+def dataset_metadata(data: Dataset, settings: DiagnosisSettings, config_toml: str,
+                     samples: int, seed: int) -> dict[str, str]:
+    """The schema metadata of ``dataset.parquet``: ``robofdc.version``,
+    ``robofdc.config`` (the complete TOML of the run) and ``robofdc.dataset`` (JSON:
+    samples, seed, window and hop, tick period, classes, units)."""
+    from robofdc import __version__
+    return {"robofdc.version": __version__, "robofdc.config": config_toml,
+            "robofdc.dataset": json.dumps({
+                "samples": samples, "seed": seed, "window_s": settings.window_s,
+                "window_ticks": data.design.window, "hop_ticks": data.design.hop,
+                "dt_s": data.design.dt, "classes": list(CLASSES),
+                "units": {"E_pos": "rad^2", "E_tau": "(N*m)^2", "t_start_s": "s"}})}
+
+
+def read_dataset(path: str | Path) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
+    """Features, labels and runs of a saved ``dataset.parquet`` (:func:`dataset_columns`).
+
+    Returns
+    -------
+    features : dict of str -> ndarray of shape (n_samples, 12)
+        Per observer of :data:`~robofdc.diagnosis.settings.OBSERVERS` whose 12 columns
+        are all present.
+    label : ndarray of shape (n_samples,), int8
+    run : ndarray of shape (n_samples,), int64
+    """
+    import pyarrow.parquet as pq
+    table = pq.read_table(path)
+    names = set(table.column_names)
+    label = table.column("label").to_numpy().astype(np.int8)
+    run = table.column("run").to_numpy().astype(np.int64)
+    feats = {}
+    for obs in OBSERVERS:
+        cols = [f"{obs}.{f}" for f in FEATURE_NAMES]
+        if all(c in names for c in cols):
+            feats[obs] = np.stack([table.column(c).to_numpy() for c in cols], axis=1)
+    return feats, label, run

@@ -1,0 +1,217 @@
+"""Data-set design of the diagnosis: which runs to simulate, which windows to keep.
+
+* every run follows the scenario's reference at ``[simulation] rate_hz``, with its own
+  measurement noise, for ``[simulation] duration_s`` (onset labels: until the last
+  possible onset window ends, ``onset_max_s + window_s``);
+* a fault run has one fault on one joint drawn uniformly from ``fault_joints``, with a
+  random sign, the scenario's magnitudes (``[fault] actuator_Nm``, ``sensor_deg``) and
+  an onset drawn uniformly in ``[onset_min_s, onset_max_s]``; the same number of runs
+  per fault class, and normal runs (every fourth round with onset labels);
+* a window ``[s, s + W)`` is a *candidate* sample if it starts after ``warmup_s``
+  (observer and controller start-up transients) and either lies wholly before the
+  onset or is a normal run's (label ``normal``), or is a fault window (label = the
+  run's fault class): with ``labels = "onset"`` (default) a window that holds the onset
+  and at least ``min_fault_s`` of faulty time, with ``"post-onset"`` a window that
+  starts at or after the onset; every other window is left out
+  (:func:`candidate_windows`);
+* each class keeps exactly ``samples / 4`` candidates, drawn at random without
+  replacement (the simulated candidates outnumber them by a design margin).
+
+``docs/diagnosis.md`` ("Data-set design, and why") gives the reasons.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from robofdc.diagnosis.settings import DiagnosisSettings, check_samples, check_time_base
+from robofdc.faults import CLASSES, FaultSpec
+from robofdc.scenario import Scenario
+
+#: Onset labels: one normal run per this many runs of each fault class.
+NORMAL_RUN_EVERY = 4
+
+
+class RunDesign(NamedTuple):
+    """The runs of a data set and the windows kept from them.
+
+    Attributes
+    ----------
+    specs : list of FaultSpec
+        One per run (``kind="none"`` for normal runs).
+    run_class : ndarray of shape (n_runs,), int8
+        Fault class of each run (0 for normal runs).
+    run, start : ndarray of shape (n_samples,), int64
+        Run index and first tick of each kept window, sorted by run then time.
+    label : ndarray of shape (n_samples,), int8
+        Class index of each kept window.
+    window, hop : int
+        Window length and hop, ticks.
+    n_steps : int
+        Ticks of the longest run.
+    dt : float
+        Tick period, s.
+    run_steps : ndarray of shape (n_runs,), int64
+        Ticks each run needs (no kept window ends later); runs are ordered by it.
+    """
+
+    specs: list
+    run_class: np.ndarray
+    run: np.ndarray
+    start: np.ndarray
+    label: np.ndarray
+    window: int
+    hop: int
+    n_steps: int
+    dt: float
+    run_steps: np.ndarray
+
+
+def _seeds(seed: int, n: int) -> list[np.random.SeedSequence]:
+    return np.random.SeedSequence(seed).spawn(n)
+
+
+def candidate_windows(fault_class: np.ndarray, onset_tick: np.ndarray, n_steps: int,
+                      window: int, hop: int, warm: int, fault_ticks: int | None = None
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Candidate windows of runs and their labels, vectorised over runs.
+
+    ``fault_ticks=None``: post-onset labels (a fault window starts at or after the
+    onset). Otherwise onset labels: a fault window holds the onset tick and at least
+    ``fault_ticks`` faulty ticks (``start <= onset <= start + window - fault_ticks``).
+    Windows wholly before the onset are normal; every other window is left out.
+
+    Parameters
+    ----------
+    fault_class : ndarray of shape (n_runs,)
+        Class index of each run (0 for normal runs).
+    onset_tick : ndarray of shape (n_runs,)
+        First faulty tick of each run (ignored for normal runs).
+    n_steps : int
+        Ticks of every run; no window ends later.
+    window, hop, warm : int
+        Window length, distance between window starts and first start, ticks.
+    fault_ticks : int, optional
+        Least faulty ticks of an onset-labelled fault window (None: post-onset labels).
+
+    Returns
+    -------
+    run, start, label : ndarray of shape (n_candidates,)
+        Run index (int64), first tick (int64) and class index (int8) of each candidate,
+        sorted by run then start.
+    """
+    starts = np.arange(warm, n_steps - window + 1, hop, dtype=np.int64)
+    n_runs = fault_class.shape[0]
+    run = np.repeat(np.arange(n_runs, dtype=np.int64), starts.size)
+    s = np.tile(starts, n_runs)
+    on = onset_tick[run]
+    cls = fault_class[run].astype(np.int8)
+    if fault_ticks is None:
+        after = (cls > 0) & (s >= on)
+    else:
+        after = (cls > 0) & (s <= on) & (on <= s + window - fault_ticks)
+    before = (cls == 0) | (s + window <= on)
+    keep = after | before
+    label = np.where(after, cls, 0).astype(np.int8)
+    return run[keep], s[keep], label[keep]
+
+
+def design_runs(scenario: Scenario, settings: DiagnosisSettings, samples: int, seed: int,
+                margin: float = 0.1) -> RunDesign:
+    """Choose the runs and the windows of a data set of ``samples`` samples.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Time base (``[simulation]``) and fault magnitudes (``[fault]``).
+    settings : DiagnosisSettings
+    samples : int
+        Total samples; a multiple of 4 (one quarter per class).
+    seed : int
+    margin : float
+        Candidate surplus per fault class the number of runs is sized for.
+
+    Returns
+    -------
+    RunDesign
+    """
+    samples = check_samples(samples)
+    n_per_class = samples // len(CLASSES)
+    sim = scenario.simulation
+    dt = sim.dt
+    n_steps = settings.max_run_steps(sim.n_steps, sim.rate_hz)
+    window, hop, warm = settings.ticks(sim.rate_hz)
+    check_time_base(scenario, settings)
+    onset_labels = settings.labels == "onset"
+    fault_ticks = settings.fault_ticks(sim.rate_hz) if onset_labels else None
+    s_design, = _seeds(seed, 1)
+    rng = np.random.default_rng(s_design)
+
+    t_on = 0.5 * (settings.onset_min_s + settings.onset_max_s)
+    if onset_labels:  # fault windows per fault run
+        post_mean = max(1.0, (window - fault_ticks) / hop + 1)
+    else:
+        post_mean = max(1.0, (n_steps - window - t_on / dt) / hop + 1)
+    runs_per_class = max(settings.min_runs_per_class,
+                         int(math.ceil((1.0 + margin) * n_per_class / post_mean)))
+
+    act_mag = abs(scenario.fault.actuator_Nm)
+    sen_mag = abs(scenario.fault.sensor_deg)
+    specs: list[FaultSpec] = []
+    run_class: list[int] = []
+
+    def draw(kind: str) -> FaultSpec:
+        joint = int(rng.choice(settings.fault_joints))
+        sa, ss = (rng.choice([-1.0, 1.0], size=2) if settings.random_sign else (1.0, 1.0))
+        onset = float(rng.uniform(settings.onset_min_s, settings.onset_max_s))
+        return FaultSpec(kind=kind, joint=(joint,), actuator_Nm=sa * act_mag,
+                         sensor_deg=ss * sen_mag, onset_s=onset)
+
+    # Interleave classes so that every chunk of runs holds all four. Onset labels take
+    # few fault windows per run but leave hundreds of normal windows before each onset,
+    # so a normal run is simulated only every NORMAL_RUN_EVERY rounds (at least
+    # min_runs_per_class of them).
+    normal_every = NORMAL_RUN_EVERY if onset_labels else 1
+    rounds = 0
+    while True:
+        while rounds < runs_per_class:
+            for c, kind in enumerate(("none",) + CLASSES[1:]):
+                if c == 0 and rounds % normal_every and rounds >= settings.min_runs_per_class:
+                    continue
+                specs.append(FaultSpec(kind="none", onset_s=0.0) if c == 0 else draw(kind))
+                run_class.append(c)
+            rounds += 1
+        rc = np.asarray(run_class, dtype=np.int8)
+        onset_tick = np.asarray([int(math.ceil(s.onset_s / dt - 1e-9)) for s in specs])
+        run, start, label = candidate_windows(rc, onset_tick, n_steps, window, hop, warm,
+                                              fault_ticks)
+        counts = np.bincount(label, minlength=len(CLASSES))
+        if counts.min() >= n_per_class:
+            break
+        runs_per_class += max(1, int(math.ceil(runs_per_class * 0.1)))
+
+    if onset_labels:
+        # Nothing after a fault run's last onset window is used: order the runs by the
+        # ticks they need so that each simulated chunk stops near its runs' own ends
+        # (a fifth fewer ticks at the defaults than simulating every run to the end).
+        # Every kept window of a fault run ends by onset + window, inside its run.
+        run_steps = np.where(rc > 0, np.minimum(onset_tick + window + 1, n_steps), n_steps)
+        order = np.argsort(run_steps, kind="stable")
+        specs = [specs[i] for i in order]
+        rc, onset_tick, run_steps = rc[order], onset_tick[order], run_steps[order]
+        run, start, label = candidate_windows(rc, onset_tick, n_steps, window, hop, warm,
+                                              fault_ticks)
+    else:
+        run_steps = np.full(rc.shape, n_steps, dtype=np.int64)
+
+    # Exactly n_per_class windows per class, drawn without replacement.
+    _, s_pick = _seeds(seed, 2)
+    pick_rng = np.random.default_rng(s_pick)
+    keep = np.concatenate([pick_rng.choice(np.flatnonzero(label == c), n_per_class,
+                                           replace=False) for c in range(len(CLASSES))])
+    keep.sort()  # candidates are in (run, start) order already
+    return RunDesign(specs, rc, run[keep], start[keep], label[keep], window, hop, n_steps, dt,
+                     run_steps.astype(np.int64))

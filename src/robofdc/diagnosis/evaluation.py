@@ -1,0 +1,256 @@
+"""Split, training and scoring of the diagnosis, and Table 3 beside the paper's.
+
+:func:`split_indices` splits a data set by run (default: no run on both sides) or at
+random (the paper's split); :func:`evaluate` trains the SVM (one-against-one, linear or
+Gaussian kernel) and the baselines per observer on the training set and scores them
+on the test set; :func:`format_table3` prints the per-class accuracies beside the
+paper's Table 3.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from sklearn.exceptions import ConvergenceWarning
+
+from robofdc.classify import KERNELS, class_accuracy, confusion, make_baseline, make_svm
+from robofdc.diagnosis.settings import OBSERVERS, SPLITS, DiagnosisSettings
+from robofdc.errors import bad
+from robofdc.faults import CLASSES
+from robofdc.params import check_choice
+from robofdc.report import paper as _paper
+
+#: Paper Table 3, per-class accuracy in % (quoted, from :mod:`robofdc.report.paper`).
+PAPER_TABLE3: dict[str, dict[str, float]] = {k: dict(v) for k, v in _paper.TABLE3.items()}
+
+
+def split_indices(label: np.ndarray, run: np.ndarray, run_class: np.ndarray, split: str,
+                  test_fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Train and test sample indices.
+
+    Parameters
+    ----------
+    label : ndarray of shape (n_samples,)
+        Class index per sample.
+    run : ndarray of shape (n_samples,)
+        Run (group) per sample.
+    run_class : ndarray of shape (n_runs,)
+        Fault class of each run.
+    split : {"run", "random"}
+        ``"run"``: whole runs go to the test set, class of run by class of run, until
+        each run class holds ``test_fraction`` of its samples; no run is in both sets.
+        ``"random"``: the paper's split, ``test_fraction`` of each class's samples
+        drawn at random (overlapping windows of one run fall on both sides).
+    test_fraction : float
+    seed : int
+
+    Returns
+    -------
+    train, test : ndarray of int64
+        Sorted sample indices.
+    """
+    split = check_choice("--split", split, SPLITS)
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 3]))
+    n = label.shape[0]
+    is_test = np.zeros(n, dtype=bool)
+    if split == "random":
+        for c in np.unique(label):
+            idx = np.flatnonzero(label == c)
+            k = int(round(test_fraction * idx.size))
+            is_test[rng.choice(idx, k, replace=False)] = True
+    else:
+        per_run = np.bincount(run, minlength=run_class.shape[0])
+        test_runs: list[int] = []
+        for c in np.unique(run_class):
+            runs = np.flatnonzero((run_class == c) & (per_run > 0))
+            if runs.size < 2:
+                raise bad("--samples", "enough samples for at least two runs per class "
+                          "(split by run)", int(n))
+            runs = rng.permutation(runs)
+            cum = np.cumsum(per_run[runs])
+            target = test_fraction * cum[-1]
+            k = int(np.searchsorted(cum, target))  # first prefix reaching the target
+            if k > 0 and abs(cum[k - 1] - target) <= abs(cum[k] - target):
+                k -= 1
+            k = min(max(k + 1, 1), runs.size - 1)
+            test_runs.extend(runs[:k].tolist())
+        is_test = np.isin(run, np.asarray(test_runs))
+    return np.flatnonzero(~is_test), np.flatnonzero(is_test)
+
+
+
+def stratified_subset(y: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """About ``n`` sample indices with the classes equally represented.
+
+    Each class gives ``n // n_classes`` samples (all of its samples if it has fewer),
+    drawn at random without replacement.
+
+    Parameters
+    ----------
+    y : ndarray of shape (n_samples,)
+        Class per sample.
+    n : int
+        Wanted size; ``n <= 0`` or ``n >= y.size`` gives every index.
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    ndarray of int
+        Sorted indices into ``y``.
+    """
+    if n <= 0 or n >= y.size:
+        return np.arange(y.size)
+    classes = np.unique(y)
+    idx = [rng.choice(np.flatnonzero(y == c), min(int(np.sum(y == c)), n // classes.size),
+                      replace=False) for c in classes]
+    return np.sort(np.concatenate(idx))
+
+
+def evaluate(features: Mapping[str, np.ndarray], label: np.ndarray, train: np.ndarray,
+             test: np.ndarray, settings: DiagnosisSettings, kernel: str, seed: int,
+             progress: Callable[[str], None] | None = None,
+             fitted: dict | None = None) -> dict[str, Any]:
+    """Train the SVM (and the baselines) per observer and score them on the test set.
+
+    ``fitted``, when given, receives each observer's trained SVM pipeline by name.
+
+    Returns
+    -------
+    dict
+        ``{observer: {"accuracy": {class: fraction, "average": fraction},
+        "confusion": [[count]], "svm_fit_s": s, "svm_predict_s": s,
+        "baselines": {name: {"accuracy": ..., "confusion": ..., "train_samples": n,
+        "fit_s": s, "predict_s": s}}}}``
+    """
+    kernel = check_choice("--kernel", kernel, KERNELS)
+    say = progress or (lambda msg: None)
+    y_tr, y_te = label[train], label[test]
+    sub = stratified_subset(y_tr, settings.baseline_train_samples,
+                            np.random.default_rng(np.random.SeedSequence([seed, 7])))
+    out: dict[str, Any] = {}
+    for name, X in features.items():
+        X_tr, X_te = X[train].astype(float), X[test].astype(float)
+        model = make_svm(kernel, C=settings.C, loss=settings.loss,
+                         n_components=settings.rbf_components,
+                         gamma=settings.rbf_gamma or None, seed=seed)
+        t = time.perf_counter()
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ConvergenceWarning)
+            model.fit(X_tr, y_tr)
+        fit_s = time.perf_counter() - t
+        if fitted is not None:
+            fitted[name] = model
+        t = time.perf_counter()
+        pred = model.predict(X_te)
+        entry: dict[str, Any] = {
+            "accuracy": class_accuracy(y_te, pred),
+            "confusion": confusion(y_te, pred).tolist(),
+            "svm_fit_s": fit_s, "svm_predict_s": time.perf_counter() - t,
+            "svm_converged": not any(issubclass(w.category, ConvergenceWarning) for w in caught),
+            "baselines": {},
+        }
+        say(f"{name}: SVM ({kernel}) average accuracy {entry['accuracy']['average']:.4f} "
+            f"(fit {fit_s:.1f} s)")
+        for b in settings.baselines:
+            est = make_baseline(b, seed=seed, knn_neighbors=settings.knn_neighbors)
+            t = time.perf_counter()
+            est.fit(X_tr[sub], y_tr[sub])
+            b_fit = time.perf_counter() - t
+            t = time.perf_counter()
+            bp = est.predict(X_te)
+            entry["baselines"][b] = {"accuracy": class_accuracy(y_te, bp),
+                                     "confusion": confusion(y_te, bp).tolist(),
+                                     "train_samples": int(sub.size), "fit_s": b_fit,
+                                     "predict_s": time.perf_counter() - t}
+        out[name] = entry
+    return out
+
+
+# --- reporting ------------------------------------------------------------------------
+
+def score_saved_dataset(path: str | Path, settings: DiagnosisSettings, split: str,
+                        kernel: str, seed: int) -> dict[str, Any]:
+    """Split a saved ``dataset.parquet`` anew and score it (:func:`evaluate`).
+
+    The class of each run is the largest label among its samples (a fault run's
+    samples are normal before the onset).
+
+    Returns
+    -------
+    dict
+        ``split``, ``kernel``, ``train_samples``, ``test_samples``, ``runs_in_both``
+        and ``observers`` (as :func:`evaluate`).
+    """
+    from robofdc.diagnosis.dataset import read_dataset
+    feats, label, run = read_dataset(path)
+    run_class = np.zeros(int(run.max()) + 1, dtype=np.int8)
+    np.maximum.at(run_class, run, label)
+    train, test = split_indices(label, run, run_class, split, settings.test_fraction, seed)
+    res = evaluate(feats, label, train, test, settings, kernel, seed)
+    return {"split": split, "kernel": kernel, "train_samples": int(train.size),
+            "test_samples": int(test.size),
+            "runs_in_both": int(np.intersect1d(np.unique(run[train]),
+                                               np.unique(run[test])).size),
+            "observers": res}
+
+
+def split_summary(data, train: np.ndarray, test: np.ndarray,
+                  settings: DiagnosisSettings) -> dict[str, Any]:
+    """The ``dataset`` block of the metrics: runs and samples on each side of a split.
+
+    Parameters
+    ----------
+    data : Dataset
+    train, test : ndarray of int
+        Sample indices (:func:`split_indices`).
+    settings : DiagnosisSettings
+
+    Returns
+    -------
+    dict
+        Runs (in all, per class, train / test, ``runs_in_both``), samples (train / test,
+        per class), window and hop (ticks), tick period and run durations (s), labels.
+    """
+    def counts(idx):
+        return {c: int(np.sum(data.label[idx] == i)) for i, c in enumerate(CLASSES)}
+
+    design = data.design
+    train_runs = np.unique(data.run[train])
+    test_runs = np.unique(data.run[test])
+    return {
+        "runs": len(design.specs),
+        "runs_per_class": np.bincount(design.run_class, minlength=4).tolist(),
+        "train_runs": int(train_runs.size), "test_runs": int(test_runs.size),
+        "runs_in_both": int(np.intersect1d(train_runs, test_runs).size),
+        "train_samples": int(train.size), "test_samples": int(test.size),
+        "train_per_class": counts(train), "test_per_class": counts(test),
+        "window_ticks": design.window, "hop_ticks": design.hop,
+        "dt_s": design.dt, "run_duration_s": design.n_steps * design.dt,
+        "mean_run_duration_s": float(design.run_steps.mean()) * design.dt,
+        "labels": settings.labels,
+        "min_fault_ticks": settings.fault_ticks(1.0 / design.dt),
+    }
+
+
+def format_table3(metrics: Mapping[str, Any]) -> str:
+    """Paper Table 3 beside ours (SVM per observer, per-class accuracy, %)."""
+    obs = metrics["observers"]
+    cols = [n for n in OBSERVERS if n in obs] + [n for n in obs if n not in OBSERVERS]
+    rows = list(CLASSES) + ["average"]
+    head = f"{'class':<16}" + "".join(f"{n + ' paper':>14}{n + ' ours':>13}" for n in cols)
+    lines = [f"Table 3: SVM ({metrics['kernel']}) per-class accuracy, % "
+             f"(split by {metrics['split']}, {metrics['samples']} samples, "
+             f"{metrics['dataset']['test_samples']} test)", head]
+    for r in rows:
+        cells = []
+        for n in cols:
+            p = PAPER_TABLE3.get(n, {}).get(r)
+            cells.append(f"{'-' if p is None else f'{p:.1f}':>14}")
+            cells.append(f"{100 * obs[n]['accuracy'][r]:>13.1f}")
+        lines.append(f"{r:<16}" + "".join(cells))
+    return "\n".join(lines)

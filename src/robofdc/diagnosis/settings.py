@@ -1,0 +1,180 @@
+"""``[diagnosis]`` settings of ``robofdc diagnose``, its configuration schema and checks.
+
+:class:`DiagnosisSettings` holds the data-set design (window, hop, warm-up, onset
+range, labels, fault joints), the split and the classifiers; ``docs/diagnosis.md``
+gives the reason for every default. :func:`check_samples` and
+:func:`check_time_base` refuse, before any simulation, a sample count or a time base
+the design cannot meet.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from robofdc.classify import BASELINES, LOSSES
+from robofdc.config import SCENARIO_SECTIONS, to_toml
+from robofdc.errors import bad
+from robofdc.faults import CLASSES
+from robofdc.params import (check_bool, check_choice, check_int, check_real, param,
+                            set_field)
+from robofdc.scenario import Scenario
+
+#: Observers compared, in the order of the paper's discussion.
+OBSERVERS: tuple[str, ...] = ("VSO", "HVSO", "NHVSO", "ANHVSO")
+#: Splits.
+SPLITS: tuple[str, ...] = ("run", "random")
+#: Which windows of a fault run carry its fault label (``[diagnosis] labels``).
+LABELLINGS: tuple[str, ...] = ("onset", "post-onset")
+#: Default total number of samples of the command (a quick run); 2,000,000 is paper scale.
+QUICK_SAMPLES = 40_000
+PAPER_SAMPLES = 2_000_000
+
+
+@dataclass(frozen=True)
+class DiagnosisSettings:
+    """``[diagnosis]``: data-set design, split and classifiers of ``robofdc diagnose``."""
+
+    window_s: float = param(0.3, "s", "energy window length (Eq. 23); 300 ticks at 1 kHz: "
+                            "three time constants 1/psi of the torque residual, so that an "
+                            "actuator step reaches 95 % of its size inside one window")
+    hop_s: float = param(0.001, "s", "distance between window starts (rounded to ticks, >= 1)")
+    warmup_s: float = param(0.8, "s", "no window starts before this (observer start-up "
+                            "transient: the torque residual settles in ~0.7 s)")
+    onset_min_s: float = param(1.0, "s", "earliest fault onset (uniform in [min, max])")
+    onset_max_s: float = param(2.0, "s", "latest fault onset")
+    labels: str = param("onset", "-", "fault windows of a fault run: onset (windows that "
+                        "hold the onset and at least min_fault_s of faulty time: a step "
+                        "fault is observable at its onset) | post-onset (every window "
+                        "that starts at or after the onset)")
+    min_fault_s: float = param(0.1, "s", "onset labels: least faulty time in a fault "
+                               "window (one time constant 1/psi of the torque residual); at most "
+                               "the window")
+    fault_joints: tuple[int, ...] = param((1, 2, 3, 4, 5, 6), "-",
+                                          "joints a fault is drawn on, uniformly, 1..6")
+    min_runs_per_class: int = param(8, "-", "fewest runs per class (so that a split by run "
+                                    "has several runs per class on each side)")
+    random_sign: bool = param(True, "-", "draw each fault's sign at random (else positive)")
+    test_fraction: float = param(0.25, "-", "share of the samples in the test set (paper: 0.25)")
+    C: float = param(1.0, "-", "SVM slack penalty (Eq. 25)")
+    loss: str = param("squared_hinge", "-", "SVM slack loss: squared_hinge (L2, fast) | hinge (L1, Eq. 25)")
+    rbf_components: int = param(200, "-", "Nystroem landmarks per binary Gaussian SVM")
+    rbf_gamma: float = param(0.0, "-", "Gaussian width on standardised log energies; 0 = 1/12")
+    baselines: tuple[str, ...] = param(("knn", "cart", "mlp"), "-",
+                                       "baseline classifiers: knn | cart | mlp (empty: none)")
+    baseline_train_samples: int = param(100_000, "-",
+                                        "training samples of each baseline, stratified "
+                                        "random subset of the training set; 0 = all")
+    knn_neighbors: int = param(5, "-", "k of the k-NN baseline")
+    nn_train_runs: int = param(16, "-", "fault-free runs the NHVSO/ANHVSO network is trained on")
+    chunk_runs: int = param(128, "-", "runs simulated together (memory ~ 1.5 MB per run-second)")
+    save_dataset: bool = param(True, "-", "write dataset.parquet (features, labels, run, time)")
+    figures: bool = param(True, "-", "write the figures")
+
+    def __post_init__(self) -> None:
+        for name in ("window_s", "hop_s"):
+            set_field(self, name, check_real(name, getattr(self, name), low=0.0,
+                                             low_open=True, high=1e4))
+        for name in ("warmup_s", "onset_min_s", "onset_max_s"):
+            set_field(self, name, check_real(name, getattr(self, name), low=0.0, high=1e5))
+        set_field(self, "labels", check_choice("labels", self.labels, LABELLINGS))
+        set_field(self, "min_fault_s", check_real("min_fault_s", self.min_fault_s, low=0.0,
+                                                  low_open=True, high=1e4))
+        if self.onset_max_s < self.onset_min_s:
+            raise bad("onset_max_s", f"a time >= onset_min_s = {self.onset_min_s:g}",
+                      self.onset_max_s)
+        joints = self.fault_joints
+        if isinstance(joints, int) and not isinstance(joints, bool):
+            joints = (joints,)
+        if isinstance(joints, str) or not hasattr(joints, "__len__") or len(joints) == 0:
+            raise bad("fault_joints", "a non-empty list of joint numbers 1..6", self.fault_joints)
+        set_field(self, "fault_joints",
+                  tuple(check_int("fault_joints", j, low=1, high=6) for j in joints))
+        set_field(self, "min_runs_per_class", check_int("min_runs_per_class",
+                                                        self.min_runs_per_class, low=2))
+        set_field(self, "random_sign", check_bool("random_sign", self.random_sign))
+        set_field(self, "test_fraction", check_real("test_fraction", self.test_fraction,
+                                                    low=0.0, low_open=True, high=0.9))
+        set_field(self, "C", check_real("C", self.C, low=0.0, low_open=True, high=1e6))
+        set_field(self, "loss", check_choice("loss", self.loss, LOSSES))
+        set_field(self, "rbf_components", check_int("rbf_components", self.rbf_components,
+                                                    low=1, high=100_000))
+        set_field(self, "rbf_gamma", check_real("rbf_gamma", self.rbf_gamma, low=0.0))
+        names = self.baselines
+        if isinstance(names, str):
+            names = (names,)
+        set_field(self, "baselines", tuple(check_choice("baselines", b, BASELINES) for b in names))
+        set_field(self, "baseline_train_samples", check_int(
+            "baseline_train_samples", self.baseline_train_samples, low=0))
+        set_field(self, "knn_neighbors", check_int("knn_neighbors", self.knn_neighbors, low=1))
+        set_field(self, "nn_train_runs", check_int("nn_train_runs", self.nn_train_runs,
+                                                   low=1, high=100_000))
+        set_field(self, "chunk_runs", check_int("chunk_runs", self.chunk_runs, low=1,
+                                                high=100_000))
+        set_field(self, "save_dataset", check_bool("save_dataset", self.save_dataset))
+        set_field(self, "figures", check_bool("figures", self.figures))
+
+    def ticks(self, rate_hz: float) -> tuple[int, int, int]:
+        """``(window, hop, warmup)`` in ticks at ``rate_hz``."""
+        window = max(1, int(round(self.window_s * rate_hz)))
+        hop = max(1, int(round(self.hop_s * rate_hz)))
+        warm = int(math.ceil(self.warmup_s * rate_hz - 1e-9))
+        return window, hop, warm
+
+    def fault_ticks(self, rate_hz: float) -> int:
+        """Least faulty ticks of an onset-labelled fault window (``min_fault_s``)."""
+        window = self.ticks(rate_hz)[0]
+        return min(window, max(1, int(round(self.min_fault_s * rate_hz))))
+
+    def max_run_steps(self, n_steps: int, rate_hz: float) -> int:
+        """Ticks the longest data-set run needs: onset labels use nothing after the last
+        onset window, so runs end at ``onset_max_s + window_s`` (at most ``n_steps``)."""
+        if self.labels != "onset":
+            return n_steps
+        window = self.ticks(rate_hz)[0]
+        return min(n_steps, int(math.ceil(self.onset_max_s * rate_hz - 1e-9)) + window + 1)
+
+
+#: Sections this module adds to the configuration schema.
+CONFIG_SECTIONS: dict[str, type] = {"diagnosis": DiagnosisSettings}
+
+
+def config_schema() -> dict[str, type]:
+    """The sections ``robofdc diagnose`` accepts: scenario, observer gains, diagnosis."""
+    from robofdc.observers import CONFIG_SECTIONS as OBSERVER_SECTIONS  # numba: load late
+    return {**SCENARIO_SECTIONS, **OBSERVER_SECTIONS, **CONFIG_SECTIONS}
+
+
+def check_samples(samples: Any) -> int:
+    """A total sample count: positive and a multiple of the 4 classes."""
+    n = check_int("--samples", samples, low=len(CLASSES))
+    if n % len(CLASSES):
+        raise bad("--samples", f"a multiple of {len(CLASSES)} (one quarter per class)", samples)
+    return n
+
+
+def check_time_base(scenario: Scenario, settings: DiagnosisSettings) -> None:
+    """Refuse windows and onsets that do not fit in a run."""
+    sim = scenario.simulation
+    window, _, warm = settings.ticks(sim.rate_hz)
+    if warm + window > sim.n_steps:
+        raise bad("diagnosis.window_s", f"warmup_s + window_s <= the run's "
+                  f"{sim.duration_s:g} s", f"{settings.warmup_s:g} + {settings.window_s:g} s")
+    if settings.onset_max_s * sim.rate_hz + window > sim.n_steps:
+        raise bad("diagnosis.onset_max_s",
+                  f"onset_max_s + window_s <= the run's {sim.duration_s:g} s",
+                  f"{settings.onset_max_s:g} + {settings.window_s:g} s")
+    if settings.onset_min_s < settings.warmup_s:
+        raise bad("diagnosis.onset_min_s", f"a time >= warmup_s = {settings.warmup_s:g} s",
+                  settings.onset_min_s)
+
+
+def config_toml(scenario: Scenario, settings: DiagnosisSettings, gains=None) -> str:
+    """The complete configuration of a diagnosis run as TOML: the scenario's sections,
+    ``[observers]`` (when ``gains`` is given) and ``[diagnosis]``."""
+    sections: dict[str, Any] = {name: getattr(scenario, name) for name in SCENARIO_SECTIONS}
+    if gains is not None:
+        sections["observers"] = gains
+    sections["diagnosis"] = settings
+    return to_toml(sections)
