@@ -30,7 +30,7 @@ residual energies of paper Eq. 23; each observer's stored SVM predicts the class
 The *predicted joint* of a faulty window is
 ``argmax_j max(E_pos_j / ref_pos_j, E_tau_j / ref_tau_j)`` (joints 1..n) with ``ref``
 the model's median fault-free training energy per feature (the isolation rule of
-:mod:`robofdc.detection`, per window); it is 0 when the predicted class is normal.
+:mod:`robofdc.detection.metrics`, per window); it is 0 when the predicted class is normal.
 By default only ANHVSO's classifier is used (the paper's best); ``observers=`` (CLI
 ``--observer``) picks others or all.
 """

@@ -1,6 +1,6 @@
 """Aggregate a campaign's shards into ``DIR/campaign_metrics.json`` and figures.
 
-Metrics per observer (definitions in :mod:`robofdc.detection`), overall and as a
+Metrics per observer (definitions in :mod:`robofdc.detection.metrics`), overall and as a
 function of every swept parameter:
 
 * ``accuracy``: the classifier's per-class window accuracy (fraction 0..1; normal
