@@ -36,21 +36,6 @@ def test_unknown_config_key_refused(tmp_path):
         rp.load_config(cfg, rp.scale_plan("quick"), seed=0)
 
 
-def test_split_timings_moves_wall_times_only():
-    m = {"samples": 4, "timings_s": {"a": 1.0},
-         "observers": {"VSO": {"accuracy": {"normal": 1.0}, "svm_fit_s": 2.0,
-                               "baselines": {"knn": {"fit_s": 3.0, "predict_s": 4.0,
-                                                     "accuracy": {}}}}},
-         "dataset": {"dt_s": 0.001}}
-    rest, times = rp.split_timings(m)
-    assert rest == {"samples": 4, "observers": {"VSO": {"accuracy": {"normal": 1.0},
-                                                        "baselines": {"knn": {"accuracy": {}}}}},
-                    "dataset": {"dt_s": 0.001}}
-    assert times == {"timings_s": {"a": 1.0},
-                     "observers": {"VSO": {"svm_fit_s": 2.0,
-                                           "baselines": {"knn": {"fit_s": 3.0, "predict_s": 4.0}}}}}
-
-
 def test_compare_with_paper_derives_differences(metrics):
     comp, diffs = rp.compare_with_paper(metrics)
     t3 = comp["table3"]["ANHVSO"]["average"]
@@ -104,13 +89,3 @@ def test_bad_arguments_write_nothing(tmp_path):
     with pytest.raises(ConfigError, match="--seed"):
         rp.reproduce(tmp_path / "o", scale="smoke", seed=-1, progress=False)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
-
-
-def test_git_commit_outside_a_checkout(tmp_path):
-    assert rp.git_commit(tmp_path) == "unknown"
-
-
-def test_versions_recorded():
-    v = rp.package_versions()
-    assert set(rp.VERSION_PACKAGES) == set(v)
-    assert v["numpy"] != "not installed"

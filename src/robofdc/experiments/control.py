@@ -42,6 +42,7 @@ from robofdc.errors import bad
 from robofdc.faults import FaultBatch
 from robofdc.io import atomic_outputs
 from robofdc.plotstyle import CONTROLLER_COLORS
+from robofdc.provenance import provenance
 from robofdc.scenario import Scenario, build_models
 from robofdc.sim import simulate
 
@@ -285,7 +286,8 @@ def _metrics(res, ref, conditions, dt, transient_s, onset, cutoff, fault_joints)
 
 
 def write_outputs(result: dict, runs: dict, out_dir: Path) -> list[Path]:
-    """Write ``control_metrics.json`` and the figures into ``out_dir``, atomically."""
+    """Write ``control_metrics.json``, ``control_run.json`` (the run's ``meta`` and its
+    :func:`~robofdc.provenance.provenance`) and the figures into ``out_dir``, atomically."""
     meta = result["meta"]
     paths = []
     with atomic_outputs() as outs:
@@ -294,7 +296,7 @@ def write_outputs(result: dict, runs: dict, out_dir: Path) -> list[Path]:
         outs.path(final).write_text(json.dumps(doc, indent=2, sort_keys=False))
         paths.append(final)
         final = out_dir / "control_run.json"
-        outs.path(final).write_text(json.dumps(meta, indent=2))
+        outs.path(final).write_text(json.dumps({**meta, "provenance": provenance()}, indent=2))
         paths.append(final)
         shown = [c for c in FIGURE_CONTROLLERS if c in runs] or list(runs)
         final = out_dir / "fig08_position_tracking.png"

@@ -29,6 +29,7 @@ from robofdc.faults import CLASSES
 from robofdc.features import FEATURE_NAMES
 from robofdc.io import atomic_outputs, write_table
 from robofdc.params import check_choice, check_int
+from robofdc.provenance import provenance
 from robofdc.scenario import Scenario
 
 
@@ -67,7 +68,8 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
     Returns
     -------
     dict
-        Metrics; ``metrics["observers"][name]["accuracy"][class]`` in 0..1.
+        Metrics; ``metrics["observers"][name]["accuracy"][class]`` in 0..1;
+        ``metrics["provenance"]`` as :func:`robofdc.provenance.provenance`.
     """
     split = check_choice("--split", split, SPLITS)
     kernel = check_choice("--kernel", kernel, KERNELS)
@@ -102,6 +104,7 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
     }
     if out_dir is None:
         timings["total_s"] = time.perf_counter() - t_all
+        metrics["provenance"] = provenance()
         if model_blob is not None:
             with atomic_outputs() as outs:
                 outs.path(model_path).write_bytes(model_blob)
@@ -141,6 +144,7 @@ def _write_outputs(out: Path, data: Dataset, metrics: dict, settings: DiagnosisS
             plot_confusion(results, outs.path(out / "confusion.png"))
         timings["write_s"] = time.perf_counter() - t
         timings["total_s"] = time.perf_counter() - t_all
+        metrics["provenance"] = provenance()
         outs.path(out / "config.toml").write_text(toml)
         outs.path(out / "table3.txt").write_text(format_table3(metrics) + "\n")
         outs.path(out / "metrics.json").write_text(json.dumps(metrics, indent=1))

@@ -16,8 +16,9 @@ Outputs of ``reproduce(out_dir)``::
 
     out_dir/report.html          self-contained (figures embedded, inline CSS)
     out_dir/metrics.json         every number of the report; ``run_info`` holds what
-                                 differs between identical runs (wall times, peak
-                                 memory, versions, commit, dates)
+                                 differs between identical runs (wall times, dates and
+                                 the provenance block of :mod:`robofdc.provenance`:
+                                 versions, commit, peak memory)
     out_dir/figures/fig02_*.png .. fig11_*.png (+ extra_residuals_HVSO.png)
     out_dir/config.toml          the complete configuration used (all sections)
     out_dir/dataset.parquet      the diagnosis data set (when [diagnosis] save_dataset)
@@ -34,11 +35,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import platform
 import re
-import resource
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
@@ -52,6 +50,7 @@ from typing import Any
 import numpy as np
 
 from robofdc.errors import bad
+from robofdc.provenance import jsonable, peak_rss_mib, provenance, split_timings
 
 #: Names of the figures of the report, paper figure -> file name in ``figures/``.
 FIGURE_FILES: dict[str, str] = {
@@ -80,12 +79,6 @@ _STAGE_FIGURES: dict[str, tuple[str, str]] = {
     "fig10": ("control", "fig10_sensor_position_difference.png"),
     "fig11": ("control", "fig11_actuator-sensor_position_difference.png"),
 }
-#: Keys whose values are wall times: moved from the stage metrics into ``run_info``.
-TIMING_KEYS: frozenset[str] = frozenset({"timings_s", "svm_fit_s", "svm_predict_s", "fit_s",
-                                         "predict_s"})
-#: Packages whose versions the report records.
-VERSION_PACKAGES: tuple[str, ...] = ("robofdc", "numpy", "scipy", "pin", "numba",
-                                     "scikit-learn", "matplotlib", "pyarrow", "tqdm")
 #: Tolerance (percentage points) beyond which an accuracy is listed as a difference.
 ACCURACY_TOLERANCE_PP = 2.0
 #: Factor beyond which an FTC deviation is listed as a difference from the paper's.
@@ -229,88 +222,6 @@ class _Progress:
             self.bar = None
 
 
-# --- run information (what differs between identical runs) -----------------------------
-
-def _peak_rss_mib() -> float:
-    """Peak resident set size of this process (and waited-for children), MiB."""
-    own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    kids = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    kib = max(own, kids)
-    return kib / 1024.0 if sys.platform != "darwin" else kib / 2**20
-
-
-def package_versions() -> dict[str, str]:
-    """Installed versions of :data:`VERSION_PACKAGES` ("not installed" where missing)."""
-    from importlib import metadata
-    out = {}
-    for name in VERSION_PACKAGES:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = "not installed"
-    return out
-
-
-def git_commit(path: str | Path | None = None) -> str:
-    """The commit of the git checkout holding this package ("unknown" outside one).
-
-    A ``+dirty`` suffix marks uncommitted changes to tracked files.
-    """
-    where = Path(path) if path is not None else Path(__file__).resolve().parent
-    try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=where, capture_output=True,
-                              text=True, timeout=10)
-        if head.returncode != 0:
-            return "unknown"
-        commit = head.stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
-                               cwd=where, capture_output=True, text=True, timeout=10)
-        return commit + ("+dirty" if dirty.returncode == 0 and dirty.stdout.strip() else "")
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-
-
-def split_timings(obj: Any) -> tuple[Any, Any]:
-    """Separate the wall-time entries (:data:`TIMING_KEYS`) from a metrics tree.
-
-    Returns
-    -------
-    rest : same structure without the timing keys
-    timings : nested dict of the removed entries (None when there were none)
-    """
-    if isinstance(obj, Mapping):
-        rest, times = {}, {}
-        for k, v in obj.items():
-            if k in TIMING_KEYS:
-                times[k] = v
-                continue
-            r, t = split_timings(v)
-            rest[k] = r
-            if t is not None:
-                times[k] = t
-        return rest, (times or None)
-    return obj, None
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, Mapping):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, float) and not np.isfinite(obj):
-        return None
-    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        from robofdc.config import as_dict
-        return _jsonable(as_dict(obj))
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
-
-
 # --- output directory -------------------------------------------------------------------
 
 def _clean_stale(final: Path) -> None:
@@ -395,6 +306,7 @@ def _stage_diagnosis(scenario, sections, plan: ScalePlan, seed: int, work: Path,
     metrics = run_diagnosis(scenario, settings, samples=plan.samples, split=plan.split,
                             kernel=plan.kernel, seed=seed, out_dir=out, progress=on_msg,
                             observer_factory=factory, gains=gains)
+    metrics.pop("provenance", None)  # this process's: the report's run_info records it
     prog.close()
     other = None
     if plan.other_split:
@@ -701,7 +613,7 @@ def reproduce(out_dir: str | Path, *, scale: str | ScalePlan = "quick", seed: in
         det = stage("detection", lambda: _stage_detection(scenario, sections, plan, seed,
                                                           network, work, prog))
         if det is not None:
-            result["detection"], timings["detection"] = split_timings(_jsonable(det))
+            result["detection"], timings["detection"] = split_timings(jsonable(det))
 
         t = time.perf_counter()
         prog.say("stage report ...")
@@ -715,33 +627,28 @@ def reproduce(out_dir: str | Path, *, scale: str | ScalePlan = "quick", seed: in
         metrics: dict[str, Any] = {
             "schema": "robofdc.reproduce/1",
             "scale": plan.name, "seed": seed,
-            "plan": _jsonable(dataclasses.asdict(plan)),
+            "plan": jsonable(dataclasses.asdict(plan)),
             "stages": stages,
-            **_jsonable(result),
+            **jsonable(result),
             "paper": paper.as_json(),
             "config_toml": toml,
         }
         metrics["comparison"], metrics["differences"] = compare_with_paper(metrics)
-        metrics["comparison"] = _jsonable(metrics["comparison"])
+        metrics["comparison"] = jsonable(metrics["comparison"])
         stages["report"] = {"status": "ok"}
         wall["report"] = time.perf_counter() - t
         run_info = {
             "started_utc": started,
             "stage_wall_s": wall,
             "total_wall_s": time.perf_counter() - t_start,
-            "peak_rss_mib": _peak_rss_mib(),
-            "stage_timings_s": _jsonable(timings),
-            "versions": package_versions(),
-            "git_commit": git_commit(),
-            "python": sys.version.split()[0],
-            "platform": platform.platform(),
-            "cpu_count": os.cpu_count(),
+            "stage_timings_s": jsonable(timings),
+            **provenance(),
         }
         metrics["run_info"] = run_info
         report_html.write(work / "report.html", metrics, figures)
         wall["report"] = time.perf_counter() - t
         run_info["total_wall_s"] = time.perf_counter() - t_start
-        run_info["peak_rss_mib"] = _peak_rss_mib()
+        run_info["peak_rss_mib"] = peak_rss_mib()
         (work / "metrics.json").write_text(json.dumps(metrics, indent=1, allow_nan=False) + "\n")
         _commit_dir(work, final)
     except BaseException:
