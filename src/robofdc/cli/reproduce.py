@@ -24,7 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from robofdc.experiments.reproduce import reproduce, scale_plan, summary_table
+    from robofdc.experiments.reproduce import reproduce, scale_plan
+    from robofdc.report import summary_table
 
     scale_plan(args.scale)  # refuse a bad scale before any work
     metrics = reproduce(args.out, scale=args.scale, seed=args.seed, config=args.config,
