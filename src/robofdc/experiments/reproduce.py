@@ -48,8 +48,6 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from robofdc.errors import bad
 from robofdc.provenance import jsonable, peak_rss_mib, provenance, split_timings
 
@@ -248,29 +246,10 @@ def _commit_dir(tmp: Path, final: Path) -> None:
 
 def _stage_simulate(scenario, work: Path, prog: _Progress) -> dict:
     """Fig. 2: one normal and one faulty run (same noise) of the scenario's fault."""
-    from robofdc.experiments.simulate import plot_normal_vs_faulty, run_scenario
-    f = scenario.fault
-    if f.kind == "none":
-        f = dataclasses.replace(f, kind="actuator")
-    n = scenario.simulation.n_steps
-    prog.open(2 * n, "simulate (Fig. 2)", "tick")
-    # two runs each: robofdc.sim.simulate refuses a batch of one (read-only broadcast
-    # state); run 0 of both batches has the same noise, so they differ by the fault only
-    normal = run_scenario(scenario, fault=dataclasses.replace(f, kind="none"), runs=2,
-                          progress=prog.update_to)
-    faulty = run_scenario(scenario, fault=f, runs=2, progress=lambda k: prog.update_to(n + k))
-    prog.close()
-    joints = ",".join(map(str, f.joint))
-    plot_normal_vs_faulty(normal, faulty, work / "figures" / FIGURE_FILES["fig02"],
-                          f"PUMA 560: normal vs {f.kind} fault on joint(s) {joints} at "
-                          f"{f.onset_s:g} s (paper Fig. 2)")
-    after = normal.t >= f.onset_s
-    dq = np.abs(faulty.q[0, after] - normal.q[0, after])
-    dtau = np.abs(faulty.tau[0, after] - normal.tau[0, after])
-    return {"fault": {"kind": f.kind, "joint": list(f.joint), "actuator_Nm": f.actuator_Nm,
-                      "sensor_deg": f.sensor_deg, "onset_s": f.onset_s},
-            "max_position_difference_rad": dq.max(axis=0).tolist(),
-            "max_torque_difference_Nm": dtau.max(axis=0).tolist()}
+    from robofdc.experiments.simulate import normal_vs_faulty
+    prog.open(2 * scenario.simulation.n_steps, "simulate (Fig. 2)", "tick")
+    return normal_vs_faulty(scenario, work / "figures" / FIGURE_FILES["fig02"],
+                            progress=prog.update_to)
 
 
 def _stage_diagnosis(scenario, sections, plan: ScalePlan, seed: int, work: Path,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -85,6 +86,48 @@ def plot_normal_vs_faulty(normal: SimResult, faulty: SimResult, path: str | Path
     fig.suptitle(title)
     fig.savefig(path, dpi=110, format="png")
     plt.close(fig)
+
+
+def normal_vs_faulty(scenario: Scenario, path: str | Path,
+                     progress: Callable[[int], None] | None = None) -> dict:
+    """Paper Fig. 2: one normal and one faulty run (same noise) of the scenario's fault
+    (an actuator fault when the scenario has none), plotted to ``path``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    path : path
+        The PNG written.
+    progress : callable, optional
+        Called with the ticks done over both runs (``2 * n_steps`` in all).
+
+    Returns
+    -------
+    dict
+        ``fault`` (the fault simulated), ``max_position_difference_rad`` and
+        ``max_torque_difference_Nm`` (per joint, after the onset).
+    """
+    f = scenario.fault
+    if f.kind == "none":
+        f = dataclasses.replace(f, kind="actuator")
+    n = scenario.simulation.n_steps
+    tick = progress or (lambda k: None)
+    # two runs each: robofdc.sim.simulate refuses a batch of one (read-only broadcast
+    # state); run 0 of both batches has the same noise, so they differ by the fault only
+    normal = run_scenario(scenario, fault=dataclasses.replace(f, kind="none"), runs=2,
+                          progress=tick)
+    faulty = run_scenario(scenario, fault=f, runs=2, progress=lambda k: tick(n + k))
+    joints = ",".join(map(str, f.joint))
+    plot_normal_vs_faulty(normal, faulty, path,
+                          f"PUMA 560: normal vs {f.kind} fault on joint(s) {joints} at "
+                          f"{f.onset_s:g} s (paper Fig. 2)")
+    after = normal.t >= f.onset_s
+    dq = np.abs(faulty.q[0, after] - normal.q[0, after])
+    dtau = np.abs(faulty.tau[0, after] - normal.tau[0, after])
+    return {"fault": {"kind": f.kind, "joint": list(f.joint), "actuator_Nm": f.actuator_Nm,
+                      "sensor_deg": f.sensor_deg, "onset_s": f.onset_s},
+            "max_position_difference_rad": dq.max(axis=0).tolist(),
+            "max_torque_difference_Nm": dtau.max(axis=0).tolist()}
 
 
 def run_simulate_command(scenario: Scenario, out: Path | None, plot: Path | None,
