@@ -46,21 +46,6 @@ SCENARIO_SECTIONS: dict[str, type] = {
 }
 
 
-#: Modules whose ``CONFIG_SECTIONS`` mapping adds sections to :func:`full_schema`.
-SECTION_PROVIDERS: tuple[str, ...] = ("robofdc.observers", "robofdc.diagnosis",
-                                     "robofdc.campaign",
-                                     "robofdc.experiments.control")
-
-
-def full_schema() -> dict[str, type]:
-    """Every section some command accepts: the scenario's plus each provider's."""
-    import importlib
-    schema = dict(SCENARIO_SECTIONS)
-    for mod in SECTION_PROVIDERS:
-        schema.update(importlib.import_module(mod).CONFIG_SECTIONS)
-    return schema
-
-
 def read_toml(path: str | Path) -> dict[str, Any]:
     """Parse a TOML file; unreadable or malformed files raise ConfigError."""
     p = Path(path)

@@ -11,6 +11,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from robofdc.config import describe_schema, full_schema
+    from robofdc.config import describe_schema
+    from robofdc.experiments import full_schema
     print(describe_schema(full_schema()))
     return 0
