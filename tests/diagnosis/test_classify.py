@@ -8,23 +8,32 @@ from robofdc.classify import (class_accuracy, confusion, make_baseline, make_exa
 from robofdc.errors import ConfigError
 
 
-def _energies(n_per_class, rng, shift=1.0):
-    """Four classes of log-normal 'energies' (12 features), separable in log space."""
-    centers = shift * rng.normal(size=(4, 12))
-    X = np.concatenate([np.exp(c + 0.5 * rng.normal(size=(n_per_class, 12))) for c in centers])
-    y = np.repeat(np.arange(4), n_per_class)
+def _centres(seed, shift=1.0):
+    """Log-space centres of four classes of 12 'energies'."""
+    return shift * np.random.default_rng(seed).normal(size=(4, 12))
+
+
+def _draw(centres, n_per_class, seed):
+    """Log-normal 'energies' around ``centres`` (0.5 std in log space), labels 0..3.
+
+    Training and test sets are separate draws (different seeds) around the same
+    centres, so an accuracy on the test set is one on points the model never saw.
+    """
+    rng = np.random.default_rng(seed)
+    X = np.concatenate([np.exp(c + 0.5 * rng.normal(size=(n_per_class, 12))) for c in centres])
+    y = np.repeat(np.arange(len(centres)), n_per_class)
     return X, y
 
 
 def test_linear_svm_pipeline_small_problem():
-    rng = np.random.default_rng(0)
-    X, y = _energies(300, rng)
-    Xt, yt = _energies(300, np.random.default_rng(0))  # same centres, new draw below
-    Xt = Xt * np.exp(0.1 * rng.normal(size=Xt.shape))
+    centres = _centres(0)
+    X, y = _draw(centres, 300, seed=1)
+    Xt, yt = _draw(centres, 300, seed=2)  # held out: same classes, new points
     model = make_svm("linear", seed=0).fit(X, y)
     acc = class_accuracy(yt, model.predict(Xt))
+    # measured 0.999 average, 0.997 worst class (0.997-1.0 over other seeds)
     assert acc["average"] > 0.97 and min(acc[c] for c in ("normal", "actuator", "sensor",
-                                                          "actuator-sensor")) > 0.9
+                                                          "actuator-sensor")) > 0.95
     assert set(acc) == {"normal", "actuator", "sensor", "actuator-sensor", "average"}
     # One-against-one: 4 * 3 / 2 binary machines.
     assert len(model.named_steps["svm"].estimators_) == 6
@@ -32,18 +41,18 @@ def test_linear_svm_pipeline_small_problem():
 
 @pytest.mark.parametrize("loss", ["squared_hinge", "hinge"])
 def test_liblinear_matches_exact_linear_svc(loss):
-    rng = np.random.default_rng(3)
-    X, y = _energies(250, rng, shift=0.4)  # overlapping classes: the margin matters
+    centres = _centres(3, shift=0.4)  # overlapping classes: the margin matters
+    X, y = _draw(centres, 250, seed=4)
     fast = make_svm("linear", loss=loss, C=1.0, seed=0, max_iter=20000).fit(X, y)
     exact = make_exact_svm("linear", C=1.0).fit(X, y)
-    Xq, _ = _energies(500, rng, shift=0.4)
+    Xq, yq = _draw(centres, 500, seed=5)
     agree = np.mean(fast.predict(Xq) == exact.predict(Xq))
     # Same QP up to the slack loss (L2 vs L1) and liblinear's regularised bias: the
-    # decisions differ only for points very near a boundary.
-    assert agree > 0.9
-    acc_fast = class_accuracy(y, fast.predict(X))["average"]
-    acc_exact = class_accuracy(y, exact.predict(X))["average"]
-    assert abs(acc_fast - acc_exact) < 0.03
+    # decisions differ only for points very near a boundary (measured 0.98-0.99 agree).
+    assert agree > 0.95
+    acc_fast = class_accuracy(yq, fast.predict(Xq))["average"]
+    acc_exact = class_accuracy(yq, exact.predict(Xq))["average"]
+    assert abs(acc_fast - acc_exact) < 0.03  # measured 0.006 and 0.002
 
 
 def test_nystroem_rbf_matches_exact_rbf_svc():
@@ -71,10 +80,12 @@ def test_nystroem_rbf_matches_exact_rbf_svc():
 
 @pytest.mark.parametrize("name", ["knn", "cart", "mlp"])
 def test_baselines_fit_small_problem(name):
-    rng = np.random.default_rng(5)
-    X, y = _energies(150, rng, shift=2.0)
+    centres = _centres(5)
+    X, y = _draw(centres, 150, seed=6)
+    Xt, yt = _draw(centres, 150, seed=7)  # held out (on its own data CART scores 1.0)
     model = make_baseline(name, seed=0).fit(X, y)
-    assert class_accuracy(y, model.predict(X))["average"] > 0.9
+    # measured on held-out points 0.94-1.0 average over six seeds (CART, MLP lowest)
+    assert class_accuracy(yt, model.predict(Xt))["average"] > 0.9
 
 
 def test_metrics_and_bad_options():
