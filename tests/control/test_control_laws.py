@@ -151,27 +151,114 @@ def test_fault_compensation_frozen_after_a_sensor_jump(models):
     assert np.all(st_j.theta_f > st.theta_f)
 
 
-def test_adaptive_factor_range_and_minimum_on_surface():
+def _df_centroids(g):
+    """Centroids of the four output sets Z, S, M, B of the d_f system (triangles with
+    peaks at d_min + k (d_max - d_min) / 3, half triangles at the ends)."""
+    lo, w = g.d_min, (g.d_max - g.d_min) / 3.0
+    return np.array([lo + w / 3.0, lo + w, lo + 2.0 * w, g.d_max - w / 3.0])
+
+
+def test_adaptive_factor_at_the_set_peaks_follows_the_rule_table():
+    # At the input peaks (e, e_dot) = (i/3, j/3) only rule (i, j) fires, with strength
+    # 1, so d_f is the centroid of set (|i| + |j| + 1) // 2: Z on the surface, B in the
+    # corners. 301 output points put every output vertex on the grid, where the
+    # centroid of the sampled set is the exact one (rounding only).
+    g = AdaptiveGains(d_min=0.2, d_max=3.0)
+    peaks = np.linspace(-1.0, 1.0, 7)
+    d = evaluate(adaptive_fuzzy(g, n_points=301), peaks[:, None], peaks[None, :])
+    idx = np.abs(np.arange(-3, 4))
+    expected = _df_centroids(g)[(idx[:, None] + idx[None, :] + 1) // 2]
+    np.testing.assert_allclose(d, expected, rtol=0, atol=1e-12)
+    assert d[3, 3] == pytest.approx(0.2 + 2.8 / 9, abs=1e-12)   # on the surface: Z
+    assert d[0, 6] == pytest.approx(3.0 - 2.8 / 9, abs=1e-12)   # farthest corner: B
+    # the default 201-point grid misses the vertices: off by less than a grid step
+    d201 = evaluate(adaptive_fuzzy(g), peaks[:, None], peaks[None, :])
+    np.testing.assert_allclose(d201, expected, rtol=0, atol=2.8 / 200)
+
+
+@pytest.mark.filterwarnings(  # scikit-fuzzy 0.5 calls np.maximum(a, b, out) positionally
+    "ignore:Passing more than 2 positional arguments to np.maximum:DeprecationWarning")
+def test_adaptive_factor_is_smallest_on_the_surface_and_grows_away_from_it():
+    from skfuzzy import control as ctrl
+
+    from robofdc.fuzzy.tables import to_skfuzzy
     g = AdaptiveGains()
+    x = np.linspace(-1.2, 1.2, 49)
+    # symmetric in the sign of each input and in their exchange (the rule depends on
+    # |i| + |j| only; the input partitions are the same and symmetric); rounding only
+    d = evaluate(adaptive_fuzzy(g, n_points=301), x[:, None], x[None, :])
+    tol = 1e-12
+    np.testing.assert_allclose(d, d[::-1, :], rtol=0, atol=tol)
+    np.testing.assert_allclose(d, d[:, ::-1], rtol=0, atol=tol)
+    np.testing.assert_allclose(d, d.T, rtol=0, atol=tol)
+    # smallest on the surface only, largest in the corners; non-decreasing along the
+    # axes (e_dot = 0 and, by the symmetry, e = 0) and the diagonal; constant beyond
+    # the universe (inputs clamped). Off these lines max-min inference is not monotone:
+    # at e_dot = -0.55, going from e = 0.45 to 0.5 the M rules lose activation while S
+    # keeps its own, and d_f drops by 0.04.
+    centre = d[24, 24]
+    assert np.count_nonzero(d > centre) == d.size - 1
+    assert centre == pytest.approx(_df_centroids(g)[0], abs=1e-12)
+    assert d.max() == d[0, 0] == d[-1, -1] == pytest.approx(_df_centroids(g)[3], abs=1e-12)
+    for line in (d[24:, 24], np.diag(d)[24:]):
+        assert np.all(np.diff(line) >= -tol)
+        assert line[20] > line[0] + 0.9  # by at least one output set spacing (0.93)
+    np.testing.assert_allclose(d[44:, :], np.broadcast_to(d[44], (5, 49)), rtol=0, atol=tol)
+    # On the default 201-point grid the output vertices are off the grid, and where two
+    # firing rules name the same set the max-accumulation clips it at max(t, 1 - t):
+    # the centroid ripples along the axis by a few 1e-6 (measured -4.5e-6).
+    d201 = evaluate(adaptive_fuzzy(g), x[24:], 0.0)
+    assert np.all(np.diff(d201) >= -1e-5) and d201[-1] > d201[0] + 0.9
+    # and it is the Mamdani value scikit-fuzzy computes for the same sets and rules
     fz = adaptive_fuzzy(g)
-    e = np.linspace(-2, 2, 41)
-    d = evaluate(fz, e[:, None], e[None, :])
-    assert d.min() >= g.d_min and d.max() <= g.d_max
-    assert d[20, 20] == d.min()
-    assert d[0, 0] > 2 * d[20, 20]
+    sim = ctrl.ControlSystemSimulation(to_skfuzzy(fz))
+    rng = np.random.default_rng(8)
+    e, e_dot = rng.uniform(-1.0, 1.0, 40), rng.uniform(-1.0, 1.0, 40)
+    sim.input["e"], sim.input["e_dot"] = e, e_dot
+    sim.compute()
+    np.testing.assert_allclose(evaluate(fz, e, e_dot), sim.output["out"], rtol=0,
+                               atol=1e-9 * (g.d_max - g.d_min))
 
 
-def test_amfbvsc_scales_switching_gain(models):
-    # the switching term acts on the torque rate: after one tick its effect is
-    # M dt^2 (mu1 + mu2) d_f / k2 on a; compare two d_f ranges
+@pytest.mark.parametrize("e_rad", [1e-4, 1e-2])
+def test_amfbvsc_scales_switching_gain(models, e_rad):
+    # One tick from rest with e > 0, e_dot = 0 (the velocity filter starts at qd_ref):
+    # S2 = k1 e, S1 = dt S2, v2 = S2 + zeta1 S1 > 0, v3 = zeta2 v2 + v1 + zeta1 S2 > 0,
+    # so the switching pair enters v3' as -(mu1 + mu2) d_f and the commanded error
+    # acceleration a = dt (S3' - k1 a) / k2 (Eq. 54, a = 0 before) as
+    # -dt (mu1 + mu2) d_f / k2 (Eq. 58). The torque is M_nom(y) (qdd_ref + a) + ...,
+    # so against the same controller with mu1 = mu2 = 0 the torque changes by
+    # -M_nom(y) dt (mu1 + mu2) d_f / k2 * [1, ..., 1].
+    from robofdc.control.gains import BacksteppingGains
     _, nom = models
     q_ref = np.array([0.1, 0.7, -3.0, 0.2, 0.5, 0.1])
-    y = (q_ref + 1e-4)[None]
-    small = AMFBVSC(nom, adaptive=AdaptiveGains(d_min=0.1, d_max=0.2))
-    large = AMFBVSC(nom, adaptive=AdaptiveGains(d_min=5.0, d_max=6.0))
-    _, ts = small.step(small.init(y, _ref(q_ref), DT), y, _ref(q_ref), _est(1), DT)
-    _, tl = large.step(large.init(y, _ref(q_ref), DT), y, _ref(q_ref), _est(1), DT)
-    assert np.all(np.abs(tl - ts) > 0)
+    y = (q_ref + e_rad)[None]
+    b = BacksteppingGains()
+    no_switch = BacksteppingGains(mu1_rad_s3=0.0, mu2_rad_s3=0.0)
+    dtau = {}
+    d_f = {}
+    for key, ad in (("small", AdaptiveGains(d_min=0.1, d_max=0.2)),
+                    ("large", AdaptiveGains(d_min=5.0, d_max=6.0))):
+        on, off = AMFBVSC(nom, gains=b, adaptive=ad), AMFBVSC(nom, gains=no_switch, adaptive=ad)
+        _, t_on = on.step(on.init(y, _ref(q_ref), DT), y, _ref(q_ref), _est(1), DT)
+        _, t_off = off.step(off.init(y, _ref(q_ref), DT), y, _ref(q_ref), _est(1), DT)
+        dtau[key] = (t_on - t_off)[0]
+        d_f[key] = float(evaluate(adaptive_fuzzy(ad), e_rad / ad.e_scale_rad, 0.0))
+        a = -DT * (b.mu1_rad_s3 + b.mu2_rad_s3) * d_f[key] / b.k2 * np.ones(6)
+        # same RNEA on both sides, linear in the acceleration: rounding of ~100 N*m
+        np.testing.assert_allclose(dtau[key], nom.mass_matrix(y[0]) @ a, rtol=1e-9, atol=1e-12)
+        # the commanded acceleration falls on every joint: back towards the reference
+        np.testing.assert_allclose(np.linalg.solve(nom.mass_matrix(y[0]), dtau[key]), a,
+                                   rtol=1e-8, atol=0)
+    if e_rad >= AdaptiveGains().e_scale_rad:
+        # saturated e, e_dot = 0: rule (PoH, Ze) -> M alone, d_f = d_min + 2/3 of the
+        # range (off by 8e-6 of the range: M's vertices are off the 201-point grid)
+        for key, (lo, hi) in (("small", (0.1, 0.2)), ("large", (5.0, 6.0))):
+            assert d_f[key] == pytest.approx(lo + 2.0 * (hi - lo) / 3.0, abs=1e-4 * (hi - lo))
+    # the effect is proportional to d_f: 26-34 times larger for the large range
+    assert d_f["large"] / d_f["small"] > 25
+    np.testing.assert_allclose(dtau["large"] / dtau["small"], d_f["large"] / d_f["small"],
+                               rtol=1e-9)
 
 
 @pytest.mark.parametrize("name", list(CONTROLLERS))
