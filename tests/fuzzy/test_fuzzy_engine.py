@@ -45,13 +45,15 @@ from robofdc.fuzzy.tables import (
     to_skfuzzy,
 )
 
-try:
-    from skfuzzy import control as ctrl  # needs networkx as well
-except ImportError:  # pragma: no cover - the reference is a test dependency
-    ctrl = None
-needs_skfuzzy = pytest.mark.skipif(
-    ctrl is None, reason="scikit-fuzzy (with networkx) not installed"
-)
+
+def _ctrl():
+    """``skfuzzy.control``, the reference (needs networkx as well). Both are declared
+    test dependencies: imported per test, so that a missing or broken install fails
+    the comparisons (and only them) instead of skipping them."""
+    from skfuzzy import control
+
+    return control
+
 
 # scikit-fuzzy 0.5 calls np.maximum(a, b, out) positionally, deprecated in NumPy 2.
 pytestmark = pytest.mark.filterwarnings(
@@ -80,7 +82,7 @@ def _grid(system: FuzzySystem, seed: int) -> tuple[np.ndarray, np.ndarray]:
 def _skfuzzy(system: FuzzySystem, e: np.ndarray, e_dot: np.ndarray) -> np.ndarray:
     """scikit-fuzzy's result, array mode (one defuzzification per element, the same
     code path as scalar mode, without its per-call bookkeeping)."""
-    sim = ctrl.ControlSystemSimulation(to_skfuzzy(system))
+    sim = _ctrl().ControlSystemSimulation(to_skfuzzy(system))
     sim.input["e"] = np.asarray(e, dtype=float).ravel()
     sim.input["e_dot"] = np.asarray(e_dot, dtype=float).ravel()
     sim.compute()
@@ -92,7 +94,6 @@ def _skfuzzy(system: FuzzySystem, e: np.ndarray, e_dot: np.ndarray) -> np.ndarra
 # --------------------------------------------------------------------------------------
 
 
-@needs_skfuzzy
 @pytest.mark.parametrize("name", sorted(FACTORIES))
 def test_matches_skfuzzy_on_grid(name):
     system = FACTORIES[name]()
@@ -102,7 +103,6 @@ def test_matches_skfuzzy_on_grid(name):
     np.testing.assert_allclose(ours, ref, rtol=0, atol=TOL_REL * _range(system))
 
 
-@needs_skfuzzy
 @pytest.mark.parametrize("name", sorted(FACTORIES))
 def test_matches_skfuzzy_on_coarse_output_grid(name):
     # 21 output points: the cut points scikit-fuzzy inserts change the centroid by up
@@ -119,11 +119,10 @@ def test_matches_skfuzzy_on_coarse_output_grid(name):
     )
 
 
-@needs_skfuzzy
 def test_skfuzzy_scalar_mode_agrees():
     # A few evaluations through scikit-fuzzy's scalar path (the one the benchmark times).
     system = table2_pd()
-    sim = ctrl.ControlSystemSimulation(to_skfuzzy(system))
+    sim = _ctrl().ControlSystemSimulation(to_skfuzzy(system))
     rng = np.random.default_rng(3)
     for e, e_dot in zip(rng.uniform(-0.3, 0.3, 4), rng.uniform(-1.8, 1.8, 4)):
         sim.input["e"] = float(e)
@@ -159,13 +158,12 @@ def _random_system(rng: np.random.Generator) -> FuzzySystem:
     )
 
 
-@needs_skfuzzy
 def test_random_systems_match_skfuzzy():
     rng = np.random.default_rng(6)
     n_compared = 0
     for _ in range(5):
         system = _random_system(rng)
-        sim = ctrl.ControlSystemSimulation(to_skfuzzy(system))
+        sim = _ctrl().ControlSystemSimulation(to_skfuzzy(system))
         e, e_dot = rng.uniform(-1.0, 1.0, 12), rng.uniform(-2.0, 2.0, 12)
         ours = evaluate(system, e, e_dot)
         for k in range(12):
@@ -195,7 +193,6 @@ def test_outside_universe_clamps_to_edge(name):
     np.testing.assert_array_equal(evaluate(system, e, e_dot), edge)
 
 
-@needs_skfuzzy
 @pytest.mark.parametrize("name", sorted(FACTORIES))
 def test_outside_universe_matches_skfuzzy_clip_to_bounds(name):
     system = FACTORIES[name]()
@@ -208,7 +205,6 @@ def test_outside_universe_matches_skfuzzy_clip_to_bounds(name):
     )
 
 
-@needs_skfuzzy
 def test_gaussian_inputs_match_skfuzzy_at_its_grid_points():
     # The engine evaluates Gaussian input sets in closed form, scikit-fuzzy
     # interpolates their samples: the two agree exactly at its input grid points.

@@ -2,7 +2,8 @@
 
 Needs the Debian packages ``chromium`` and ``chromium-driver`` (``tools/ensure_chromium.sh``
 installs them; this test calls it once when they are missing) and the Python package
-``selenium``. Skips, with the reason, only when they are still unavailable.
+``selenium``. Skips, with the reason, only when the browser is still unavailable;
+selenium is a declared test dependency, so a missing or broken install of it fails.
 A screenshot of the page is saved next to the report (``report.png``).
 """
 
@@ -24,7 +25,7 @@ FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-
 
 
 def _browser_available() -> str | None:
-    """None when Chromium + chromedriver + selenium are usable, else the reason."""
+    """None when Chromium + chromedriver are installed, else the reason."""
     if not (CHROMIUM.exists() and CHROMEDRIVER.exists()) and ENSURE.exists():
         try:
             subprocess.run(["sh", str(ENSURE)], check=False, timeout=600,
@@ -34,10 +35,6 @@ def _browser_available() -> str | None:
     if not CHROMIUM.exists() or not CHROMEDRIVER.exists():
         return ("chromium / chromedriver not installed and tools/ensure_chromium.sh could "
                 "not install them (Debian packages chromium chromium-driver)")
-    try:
-        import selenium  # noqa: F401
-    except ImportError:
-        return "selenium is not installed (pip install selenium)"
     return None
 
 
