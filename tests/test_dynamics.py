@@ -249,9 +249,31 @@ def test_too_many_joints_gives_nan_not_a_crash():
 
 
 def test_batch_of_zero_rows():
+    # An empty batch is a no-op: no error, nothing read or written. Inputs and outputs
+    # are empty views of larger buffers, so a kernel that touched a row anyway (numba
+    # does not bounds-check) would overwrite the sentinel behind the output view.
     p = puma560().params
-    empty = np.empty((0, 6))
-    dyn.forward_dynamics_batch(p, empty, empty, empty, np.empty((0, 6)))
+    src = np.ones((1, 6))
+    x = src[:0]
+    kernels = {
+        "inverse_dynamics_batch": ((x, x, x), (6,)),
+        "mass_matrix_batch": ((x,), (6, 6)),
+        "gravity_torque_batch": ((x,), (6,)),
+        "coriolis_torque_batch": ((x, x), (6,)),
+        "coriolis_transpose_torque_batch": ((x, x), (6,)),
+        "friction_torque_batch": ((x,), (6,)),
+        "forward_dynamics_batch": ((x, x, x), (6,)),
+    }
+    for name, (args, row) in kernels.items():
+        buf = np.full((1,) + row, 7.0)
+        out = buf[:0]
+        assert getattr(dyn, name)(p, *args, out) is None, name
+        assert out.shape == (0,) + row, name
+        np.testing.assert_array_equal(buf, 7.0, err_msg=name)
+    # and the RobotModel front end keeps the empty batch axis
+    robot = puma560()
+    assert robot.forward_dynamics(x, x, x).shape == (0, 6)
+    assert robot.mass_matrix(x).shape == (0, 6, 6)
 
 
 @numba.njit(cache=True)

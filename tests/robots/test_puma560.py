@@ -218,8 +218,20 @@ def test_batch_shapes(shape, full):
 
 
 def test_broadcasting(full):
-    q = np.zeros((3, 6))
-    assert full.forward_dynamics(q, np.ones(6), np.zeros(6)).shape == (3, 6)
+    # (2, 1, 6) configurations x (3, 6) velocities x one torque: each element is the
+    # one-state call on the broadcast operands (same Pinocchio call: bit-identical)
+    rng = np.random.default_rng(8)
+    q = rng.uniform(-1, 1, (2, 1, 6))
+    qd = rng.uniform(-1, 1, (3, 6))
+    tau = rng.uniform(-5, 5, 6)
+    qdd = full.forward_dynamics(q, qd, tau)
+    trq = full.inverse_dynamics(q, qd, tau)
+    assert qdd.shape == trq.shape == (2, 3, 6)
+    for a in range(2):
+        for b in range(3):
+            np.testing.assert_array_equal(qdd[a, b], full.forward_dynamics(q[a, 0], qd[b], tau))
+            np.testing.assert_array_equal(trq[a, b], full.inverse_dynamics(q[a, 0], qd[b], tau))
+    assert not np.allclose(qdd[0, 0], qdd[0, 1]) and not np.allclose(qdd[0, 0], qdd[1, 0])
 
 
 # ------------------------------------------------------------------------------------- #
@@ -227,10 +239,23 @@ def test_broadcasting(full):
 
 
 def test_scaled_identity_is_equal(full, states):
+    # a new model (its own Pinocchio model: scaling one never touches the other) with
+    # the same parameters and the same dynamics, to the bit
     same = full.scaled()
+    assert same is not full and same.pin_model is not full.pin_model
+    for name, a, b in zip(full.params._fields, same.params, full.params):
+        np.testing.assert_array_equal(a, b, err_msg=name)
+    np.testing.assert_array_equal(same.pin_model.armature, full.pin_model.armature)
+    np.testing.assert_array_equal(same.viscous_friction, full.viscous_friction)
+    np.testing.assert_array_equal(same.coulomb_friction, full.coulomb_friction)
+    assert same.friction == full.friction
     q, qd, qdd = states
     np.testing.assert_array_equal(same.inverse_dynamics(q, qd, qdd),
                                   full.inverse_dynamics(q, qd, qdd))
+    np.testing.assert_array_equal(same.mass_matrix(q), full.mass_matrix(q))
+    np.testing.assert_array_equal(same.friction_torque(qd), full.friction_torque(qd))
+    np.testing.assert_array_equal(same.forward_dynamics(q, qd, qdd),
+                                  full.forward_dynamics(q, qd, qdd))
 
 
 def test_scaled_scales_each_term(rigid, full, states):
