@@ -5,6 +5,7 @@ import io
 import json
 import pickle
 import zipfile
+from dataclasses import fields
 
 import numpy as np
 import pytest
@@ -16,7 +17,6 @@ from robofdc.experiments.diagnose import (_config_toml, config_schema, evaluate,
                                           generate_dataset, split_indices)
 from robofdc.persist import load_model, model_from_training, model_to_bytes, save_model
 from robofdc.sim import run_observer
-
 
 
 @pytest.fixture(scope="module")
@@ -60,19 +60,47 @@ def _rewrite(src, dst, replace=None, drop=(), add=None, manifest=None, fix_sums=
     return dst
 
 
+def _assert_same_content(a, b, features):
+    """Two diagnosis models hold the same content: manifest (apart from the member
+    checksums a file adds: zip and npz members carry their write time), network
+    weights, reference energies, fitted classifier state, and the classifiers'
+    predictions and decision values on the same features. Every comparison is exact."""
+    def strip(m):
+        return {k: v for k, v in m.items() if k != "members"}
+    assert strip(a.manifest) == strip(b.manifest)
+    assert list(a.observers) == list(b.observers) == a.manifest["observers"]
+    assert a.network is not None and b.network is not None  # the tiny model trains one
+    for f in fields(a.network):
+        np.testing.assert_array_equal(getattr(a.network, f.name), getattr(b.network, f.name),
+                                      err_msg=f.name)
+    assert list(a.reference) == list(b.reference) == a.manifest["observers"]
+    for name in a.manifest["observers"]:
+        np.testing.assert_array_equal(a.reference[name], b.reference[name], err_msg=name)
+        ca, cb = a.classifiers[name], b.classifiers[name]
+        np.testing.assert_array_equal(ca.classes_, cb.classes_)
+        for attr in ("mean_", "scale_"):
+            np.testing.assert_array_equal(getattr(ca.named_steps["scale"], attr),
+                                          getattr(cb.named_steps["scale"], attr))
+        ea, eb = ca.named_steps["svm"].estimators_, cb.named_steps["svm"].estimators_
+        assert len(ea) == len(eb) == 6  # one-against-one over 4 classes
+        for u, v in zip(ea, eb):
+            np.testing.assert_array_equal(u.coef_, v.coef_)
+            np.testing.assert_array_equal(u.intercept_, v.intercept_)
+        X = features[name].astype(float)
+        np.testing.assert_array_equal(ca.predict(X), cb.predict(X))
+        np.testing.assert_array_equal(ca.decision_function(X), cb.decision_function(X))
+
+
 def test_round_trip_gives_identical_predictions_and_residuals(trained):
     data, model = trained["data"], trained["model"]
     loaded = load_model(trained["path"])
     assert loaded.manifest["observers"] == ["VSO", "HVSO", "NHVSO", "ANHVSO"]
     assert loaded.manifest["default_observer"] == "ANHVSO"
     assert (loaded.window, loaded.hop, loaded.warmup) == (20, 2, 100)
-    for name, X in data.features.items():
-        X = X.astype(float)
-        np.testing.assert_array_equal(loaded.classifiers[name].predict(X),
-                                      model.classifiers[name].predict(X))
-        np.testing.assert_array_equal(loaded.classifiers[name].decision_function(X),
-                                      model.classifiers[name].decision_function(X))
-        np.testing.assert_array_equal(loaded.reference[name], model.reference[name])
+    _assert_same_content(model, loaded, data.features)
+    # The classes predicted are not all one (the comparison above would then be weak).
+    assert len(np.unique(loaded.classifiers["ANHVSO"].predict(
+        data.features["ANHVSO"].astype(float)))) > 1
     # The rebuilt observers (nominal model, gains, network) give bit-identical residuals.
     rng = np.random.default_rng(0)
     t = np.arange(300) * loaded.dt
@@ -84,12 +112,12 @@ def test_round_trip_gives_identical_predictions_and_residuals(trained):
         b = run_observer(loaded.observers[name], y, tau, loaded.dt)
         np.testing.assert_array_equal(a.position_residual, b.position_residual)
         np.testing.assert_array_equal(a.torque_residual, b.torque_residual)
-    # Saving the loaded model again gives the same content.
-    assert model_to_bytes(loaded) != b""
+    # Saving the loaded model again gives the same content, with the same members.
     again = load_model(save_model(loaded, trained["dir"] / "again.rfdc"))
-    for name, X in data.features.items():
-        np.testing.assert_array_equal(again.classifiers[name].predict(X.astype(float)),
-                                      model.classifiers[name].predict(X.astype(float)))
+    assert set(again.manifest["members"]) == set(loaded.manifest["members"]) == {
+        "network.npz", "reference.npz", *(f"svm/{n}.skops" for n in loaded.observers)}
+    _assert_same_content(loaded, again, data.features)
+    _assert_same_content(model, again, data.features)
 
 
 def test_cli_save_model_writes_a_loadable_file(trained, tmp_path, capsys):
