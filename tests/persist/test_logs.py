@@ -2,6 +2,7 @@
 and one-line refusals (exit 2, nothing written) of malformed logs."""
 
 import itertools
+from collections import Counter
 
 import numpy as np
 import pyarrow as pa
@@ -64,6 +65,9 @@ def _diagnose(env, log, *extra):
     return rc, out
 
 
+ONSET_S = 0.3  # of the simulated recording (actuator fault, 5 N*m, joint 2)
+
+
 def test_simulate_output_is_classified_window_by_window(env, capsys):
     rc, out = _diagnose(env, env["sim"])
     assert rc == 0
@@ -82,6 +86,24 @@ def test_simulate_output_is_classified_window_by_window(env, capsys):
     assert "joint_rule" in meta["robofdc.predictions"]
     csv = (out / "predictions.csv").read_text().splitlines()
     assert len(csv) == 1 + p["run"].size and csv[0].startswith('"run","observer"')
+    # What the windows say, per run. Measured (seed 3, the tiny model of seed 1):
+    # after the onset 89 % of the windows are "actuator, joint 2" in both runs (the
+    # rest mostly actuator on joint 5 or 6 near the end); before it none are, 57-68 %
+    # are normal (false alarms on joints 3-4 from 0.22 s on) and all of those ending
+    # by 0.2 s are normal. Thresholds keep a margin for platform rounding.
+    cls = np.asarray(p["class"])
+    act2 = (cls == "actuator") & (np.asarray(p["joint"]) == 2)
+    for r in (0, 1):
+        run = np.asarray(p["run"]) == r
+        after = run & (np.asarray(p["t_start_s"]) >= ONSET_S - 1e-9)
+        before = run & (np.asarray(p["t_end_s"]) <= ONSET_S + 1e-9)
+        early = run & (np.asarray(p["t_end_s"]) <= 0.2 + 1e-9)
+        assert after.sum() == 141 and before.sum() == 91 and early.sum() == 41
+        assert act2[after].mean() > 0.75, (r, act2[after].mean())
+        assert act2[before].mean() < 0.05, (r, act2[before].mean())
+        assert (cls[before] == "normal").mean() > 0.5, (r, (cls[before] == "normal").mean())
+        assert (cls[early] == "normal").mean() > 0.9, (r, (cls[early] == "normal").mean())
+        assert (cls[after] == "normal").mean() < 0.1, (r, (cls[after] == "normal").mean())
 
 
 def test_plain_schema_csv_gives_the_same_predictions(env):
@@ -235,20 +257,17 @@ def _apply(plain, ops):
 
 
 def _changed(plain, cols, text):
-    """True when the ops left a defect (some ops are no-ops, e.g. dropping twice)."""
+    """True when the ops left a defect. The first op always applies to the intact log
+    (every column present, 600 rows), so every example is a real mutation; later ops
+    may find their column dropped or their row truncated away."""
     if text or set(cols) != set(plain) or len(cols["t"]) != len(plain["t"]):
         return True
-    return any(not np.array_equal(cols[k], plain[k]) for k in cols)
+    return any(not np.array_equal(cols[k], plain[k], equal_nan=True) for k in cols)
 
 
-@settings(max_examples=30, deadline=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
-@given(case=malformed_logs())
-def test_random_malformed_logs_are_refused_cleanly(env, capsys, case):
-    ops, suffix = case
+def _refused_cleanly(env, capsys, ops, suffix):
     cols, text = _apply(env["plain"], ops)
-    if not _changed(env["plain"], cols, text):
-        return
+    assert _changed(env["plain"], cols, text), ops
     path = env["dir"] / f"h{next(env['count'])}{suffix}"
     if text:
         table = {k: (["x"] * len(v) if k in text else v) for k, v in cols.items()}
@@ -267,3 +286,28 @@ def test_random_malformed_logs_are_refused_cleanly(env, capsys, case):
     assert "Traceback" not in err
     assert not out.exists()
     assert not [p for p in env["dir"].iterdir() if p.name.endswith(".tmp")]
+
+
+N_EXAMPLES = 30
+
+
+def test_random_malformed_logs_are_refused_cleanly(env, capsys):
+    seen = Counter()
+
+    @settings(max_examples=N_EXAMPLES, deadline=None,
+              suppress_health_check=[HealthCheck.too_slow])
+    @given(case=malformed_logs())
+    def check(case):
+        ops, suffix = case
+        _refused_cleanly(env, capsys, ops, suffix)
+        seen.update(op[0] for op in ops)
+        seen["examples"] += 1
+        seen[suffix] += 1
+
+    check()
+    # every example was a mutated log that went through the refusal path; all defect
+    # kinds and both formats were drawn (measured: each kind 4-13 times, 9 CSV and 21
+    # Parquet files in 30 examples)
+    assert seen["examples"] >= N_EXAMPLES - 5, seen  # hypothesis may stop a few short
+    assert all(seen[k] >= 2 for k in DEFECTS), seen
+    assert seen[".csv"] >= 5 and seen[".parquet"] >= 5, seen
