@@ -2,7 +2,8 @@
 
 One small campaign (8 points x 1 run of 0.6 s at 1 kHz, network off, classifier on)
 is run once, uninterrupted, on a 2-worker LocalCluster the test starts and passes
-as an existing scheduler; the other tests compare against its shards and metrics.
+as an existing scheduler; the other tests compare against its shards and metrics,
+and it is compared with the same campaign run in the test's process, without Dask.
 """
 
 import json
@@ -18,7 +19,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from robofdc.campaign import load_campaign, run_campaign
-from robofdc.campaign.tasks import shard_path
+from robofdc.campaign.results import METRICS_FILE, write_results
+from robofdc.campaign.tasks import SHARDS, prepare_setup, run_point, shard_path
 from robofdc.cli import main
 
 CONFIG = """
@@ -90,7 +92,7 @@ def reference(config, tmp_path_factory):
     return out, summary
 
 
-def test_two_worker_cluster_runs_the_campaign(reference):
+def test_two_worker_cluster_runs_the_campaign(reference, config, tmp_path):
     out, s = reference
     assert s["computed"] == 8 and s["reused"] == 0 and not s["crashed"]
     assert s["nonfinite_runs"] == 0
@@ -108,6 +110,38 @@ def test_two_worker_cluster_runs_the_campaign(reference):
     meta = json.loads(t.schema.metadata[b"robofdc.point"])
     assert meta["index"] == 3 and meta["values"]["fault_kind"] == "actuator-sensor"
     assert not [p for p in out.rglob(".*")]
+    # The same campaign in this process, without Dask (setup, the 8 points one after
+    # the other, aggregation): every shard and every metric equal to the cluster's.
+    campaign = load_campaign(config)
+    local = tmp_path / "in_process"
+    (local / SHARDS).mkdir(parents=True)
+    prepare_setup(campaign, local)
+    for i in range(len(campaign.points)):
+        run_point(campaign, str(local), i)
+    write_results(campaign, local, figures=False)
+    for a, b in zip(_tables(local, 8), _tables(out, 8)):
+        assert _same(a, b)
+    assert json.loads((local / METRICS_FILE).read_text()) == metrics
+    # and the values are what they claim to be: fractions, each average the mean of
+    # the classes present (a fault-free point has only "normal"), 6 of 8 runs faulty
+    for name, m in metrics["overall"].items():
+        assert m["runs"] == 8 and m["fault_runs"] == 6, name
+        a = m["accuracy"]
+        classes = [a[c] for c in ("normal", "actuator", "sensor", "actuator-sensor")]
+        assert all(0.0 <= v <= 1.0 for v in classes), (name, a)
+        assert a["average"] == pytest.approx(sum(classes) / 4, abs=1e-12), (name, a)
+        for key in ("detection_rate", "false_alarm_fraction", "isolation_accuracy", "auc"):
+            assert 0.0 <= m[key] <= 1.0, (name, key, m[key])
+        assert m["false_alarms_per_s"] >= 0.0
+        by_kind = metrics["by_parameter"]["fault_kind"]
+        assert sorted(by_kind["levels"]) == sorted(("none", "actuator", "sensor",
+                                                   "actuator-sensor"))
+        for kind, p in zip(by_kind["levels"], by_kind[name]):
+            present = {c for c, v in p["accuracy"].items() if v is not None} - {"average"}
+            assert present == ({"normal"} if kind == "none" else {"normal", kind}), (name, kind)
+            assert p["accuracy"]["average"] == pytest.approx(
+                sum(p["accuracy"][c] for c in present) / len(present), abs=1e-12)
+            assert p["fault_runs"] == (0 if kind == "none" else 2) and p["runs"] == 2
 
 
 def test_sigkill_half_way_then_rerun_gives_identical_results(config, reference, tmp_path):
