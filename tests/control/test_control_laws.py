@@ -181,7 +181,7 @@ def test_adaptive_factor_at_the_set_peaks_follows_the_rule_table():
 def test_adaptive_factor_is_smallest_on_the_surface_and_grows_away_from_it():
     from skfuzzy import control as ctrl
 
-    from robofdc.fuzzy.tables import to_skfuzzy
+    from robofdc.fuzzy.system import to_skfuzzy
     g = AdaptiveGains()
     x = np.linspace(-1.2, 1.2, 49)
     # symmetric in the sign of each input and in their exchange (the rule depends on
