@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import inspect
+import os
+import subprocess
+import sys
+
 import numba
 import numpy as np
 import pinocchio as pin
@@ -221,6 +226,27 @@ def test_friction_batch_equals_single(robot):
     out = np.empty_like(qd)
     dyn.friction_torque_batch(p, qd, out)
     np.testing.assert_array_equal(out, per_state(dyn.friction_torque, p, qd))
+
+
+def test_batches_keep_the_kernels_signatures():
+    for name in [b[0] for b in BATCHES] + ["friction_torque"]:
+        kernel, batch = getattr(dyn, name), getattr(dyn, f"{name}_batch")
+        assert inspect.signature(batch.py_func) == inspect.signature(kernel.py_func)
+        assert "of shape (N, n)" in batch.__doc__
+
+
+def test_batches_load_from_numba_cache_in_a_new_process(tmp_path):
+    # the batch drivers are generated at import; made as closures, or as one loop taking
+    # the kernel as an argument, they would miss numba's on-disk cache in every process
+    code = ("import numpy as np; from robofdc import dynamics as dyn; "
+            "p = dyn.DynamicsParams(*(np.zeros(s) for s in "
+            "[(1, 3, 3), (1, 3), 1, (1, 3), (1, 3, 3), 1, 1, 1, 1, 3])); "
+            "qd = np.ones((2, 1)); dyn.friction_torque_batch(p, qd, qd.copy()); "
+            "print(sum(dyn.friction_torque_batch.stats.cache_hits.values()))")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    hits = [subprocess.run([sys.executable, "-c", code], env=env, check=True, text=True,
+                           capture_output=True).stdout.split()[-1] for _ in range(2)]
+    assert hits == ["0", "1"]
 
 
 def test_longest_chain_fits_the_stack_scratch():

@@ -35,8 +35,8 @@ The kernels allocate nothing (their scratch is a fixed stack buffer, which caps 
 chain at :data:`MAX_JOINTS` joints) and are compiled without Numba's reference
 counting, so calling them costs no atomic operations. Callers inside ``prange`` loops
 should do the same for speed: a row slice ``q[k]`` taken in a reference-counted
-parallel loop increments a reference count shared by all threads (see how the
-``*_batch`` functions avoid it).
+parallel loop increments a reference count shared by all threads (the ``*_batch``
+functions run their loops without reference counting).
 
 Joint ``i`` (0-based) rotates about the z axis of its own frame; its frame, at
 ``q_i = 0``, sits at ``(rot[i], pos[i])`` in the frame of joint ``i - 1`` (the world
@@ -45,6 +45,7 @@ for ``i = 0``), as in Pinocchio's ``Model.jointPlacements``.
 
 from __future__ import annotations
 
+import inspect
 import math
 from typing import NamedTuple
 
@@ -214,7 +215,8 @@ class DynamicsParams(NamedTuple):
 # ``p`` would contend on them. Without NRT a kernel cannot allocate, so its scratch
 # lives on the stack (:func:`_stack_array`).
 _kjit = numba.njit(cache=True, fastmath=False, _nrt=False)
-_pjit = numba.njit(cache=True, fastmath=False, parallel=True)
+# The batch loops too, so that the row views ``q[k]`` cost no shared atomic operations.
+_pjit = numba.njit(cache=True, fastmath=False, parallel=True, _nrt=False)
 # Private helpers are inlined at Numba-IR level, so that they too run without
 # reference counting inside the kernels.
 _ijit = numba.njit(cache=True, fastmath=False, inline="always")
@@ -1188,161 +1190,42 @@ def _forward_dynamics_aba(p, q, qd, tau, out):
 
 
 # --------------------------------------------------------------------------------- #
-# batches: the single-robot kernels in a prange loop, so each row is bit-identical.
-# The loop body calls a row function compiled without reference counting: slicing
-# ``q[k]`` in the (reference-counted) parallel body would make every thread
-# increment the same shared reference counts for every row.
+# batches: ``<kernel>_batch(p, q, ..., out)`` runs ``<kernel>(p, q[k], ..., out[k])`` for
+# each row k in a prange loop, so each row equals the single-robot kernel bit for bit.
+# All come from one template, each compiled as a function of its own that names its
+# kernel: one generic loop taking the kernel as an argument (or a closure holding it)
+# would put the kernel's dispatcher, whose identity changes with every process, into
+# numba's on-disk cache key, and every process would compile the batches again.
+
+_TEMPLATE_AT = inspect.currentframe().f_lineno  # so that numba's messages quote the template
+_BATCH_TEMPLATE = """
+def {name}_batch(p, {args}, out):
+    for k in numba.prange({first}.shape[0]):
+        {name}(p, {rows}, out[k])
+"""
 
 
-@_kjit
-def _inverse_dynamics_row(p, q, qd, qdd, out, k):
-    inverse_dynamics(p, q[k], qd[k], qdd[k], out[k])
+def _batched(kernel):
+    """The batch driver of ``kernel``, documented as ``kernel`` with a leading axis ``N``."""
+    name = kernel.__name__
+    args = list(inspect.signature(kernel.py_func).parameters)[1:-1]
+    source = _BATCH_TEMPLATE.format(name=name, args=", ".join(args), first=args[0],
+                                    rows=", ".join(f"{a}[k]" for a in args))
+    namespace = {"__name__": __name__, "numba": numba, name: kernel}
+    exec(compile("\n" * _TEMPLATE_AT + source, __file__, "exec"), namespace)
+    driver = namespace[f"{name}_batch"]
+    params = kernel.__doc__[kernel.__doc__.index("Parameters"):]
+    driver.__doc__ = (
+        f":func:`{name}` for each row ``k``, in parallel: ``out[k]`` from "
+        + ", ".join(f"``{a}[k]``" for a in args) + ".\n\n    "
+        + params.replace("of shape (n", "of shape (N, n").replace("(N, n,)", "(N, n)"))
+    return _pjit(driver)
 
 
-@_kjit
-def _mass_matrix_row(p, q, out, k):
-    mass_matrix(p, q[k], out[k])
-
-
-@_kjit
-def _gravity_torque_row(p, q, out, k):
-    gravity_torque(p, q[k], out[k])
-
-
-@_kjit
-def _coriolis_torque_row(p, q, qd, out, k):
-    coriolis_torque(p, q[k], qd[k], out[k])
-
-
-@_kjit
-def _coriolis_transpose_torque_row(p, q, qd, out, k):
-    coriolis_transpose_torque(p, q[k], qd[k], out[k])
-
-
-@_kjit
-def _friction_torque_row(p, qd, out, k):
-    friction_torque(p, qd[k], out[k])
-
-
-@_kjit
-def _forward_dynamics_row(p, q, qd, tau, out, k):
-    forward_dynamics(p, q[k], qd[k], tau[k], out[k])
-
-
-@_pjit
-def inverse_dynamics_batch(p, q, qd, qdd, out):
-    """:func:`inverse_dynamics` for each row.
-
-    Parameters
-    ----------
-    p : DynamicsParams
-        Robot parameters.
-    q, qd, qdd : ndarray of shape (N, n)
-        Joint angles (rad), velocities (rad/s), accelerations (rad/s^2).
-    out : ndarray of shape (N, n)
-        Written with the joint torques, N m.
-    """
-    for k in numba.prange(q.shape[0]):
-        _inverse_dynamics_row(p, q, qd, qdd, out, k)
-
-
-@_pjit
-def mass_matrix_batch(p, q, out):
-    """:func:`mass_matrix` for each row.
-
-    Parameters
-    ----------
-    p : DynamicsParams
-        Robot parameters.
-    q : ndarray of shape (N, n)
-        Joint angles, rad.
-    out : ndarray of shape (N, n, n)
-        Written with the mass matrices, kg m^2.
-    """
-    for k in numba.prange(q.shape[0]):
-        _mass_matrix_row(p, q, out, k)
-
-
-@_pjit
-def gravity_torque_batch(p, q, out):
-    """:func:`gravity_torque` for each row.
-
-    Parameters
-    ----------
-    p : DynamicsParams
-        Robot parameters.
-    q : ndarray of shape (N, n)
-        Joint angles, rad.
-    out : ndarray of shape (N, n)
-        Written with ``g(q)``, N m.
-    """
-    for k in numba.prange(q.shape[0]):
-        _gravity_torque_row(p, q, out, k)
-
-
-@_pjit
-def coriolis_torque_batch(p, q, qd, out):
-    """:func:`coriolis_torque` for each row.
-
-    Parameters
-    ----------
-    p : DynamicsParams
-        Robot parameters.
-    q, qd : ndarray of shape (N, n)
-        Joint angles (rad) and velocities (rad/s).
-    out : ndarray of shape (N, n)
-        Written with ``C qd``, N m.
-    """
-    for k in numba.prange(q.shape[0]):
-        _coriolis_torque_row(p, q, qd, out, k)
-
-
-@_pjit
-def coriolis_transpose_torque_batch(p, q, qd, out):
-    """:func:`coriolis_transpose_torque` for each row.
-
-    Parameters
-    ----------
-    p : DynamicsParams
-        Robot parameters.
-    q, qd : ndarray of shape (N, n)
-        Joint angles (rad) and velocities (rad/s).
-    out : ndarray of shape (N, n)
-        Written with ``C^T qd``, N m.
-    """
-    for k in numba.prange(q.shape[0]):
-        _coriolis_transpose_torque_row(p, q, qd, out, k)
-
-
-@_pjit
-def friction_torque_batch(p, qd, out):
-    """:func:`friction_torque` for each row.
-
-    Parameters
-    ----------
-    p : DynamicsParams
-        Robot parameters.
-    qd : ndarray of shape (N, n)
-        Joint velocities, rad/s.
-    out : ndarray of shape (N, n)
-        Written with the friction torques, N m.
-    """
-    for k in numba.prange(qd.shape[0]):
-        _friction_torque_row(p, qd, out, k)
-
-
-@_pjit
-def forward_dynamics_batch(p, q, qd, tau, out):
-    """:func:`forward_dynamics` for each row.
-
-    Parameters
-    ----------
-    p : DynamicsParams
-        Robot parameters.
-    q, qd, tau : ndarray of shape (N, n)
-        Joint angles (rad), velocities (rad/s) and applied torques (N m).
-    out : ndarray of shape (N, n)
-        Written with the joint accelerations, rad/s^2.
-    """
-    for k in numba.prange(q.shape[0]):
-        _forward_dynamics_row(p, q, qd, tau, out, k)
+inverse_dynamics_batch = _batched(inverse_dynamics)
+mass_matrix_batch = _batched(mass_matrix)
+gravity_torque_batch = _batched(gravity_torque)
+coriolis_torque_batch = _batched(coriolis_torque)
+coriolis_transpose_torque_batch = _batched(coriolis_transpose_torque)
+friction_torque_batch = _batched(friction_torque)
+forward_dynamics_batch = _batched(forward_dynamics)
