@@ -41,6 +41,14 @@ functions run their loops without reference counting).
 Joint ``i`` (0-based) rotates about the z axis of its own frame; its frame, at
 ``q_i = 0``, sits at ``(rot[i], pos[i])`` in the frame of joint ``i - 1`` (the world
 for ``i = 0``), as in Pinocchio's ``Model.jointPlacements``.
+
+Why this module is long (over 900 lines): the recursions share their passes and
+helpers, and the batches one template, but what remains is in one place on purpose:
+a third is numpydoc (every public kernel and :class:`DynamicsParams`), the 3-vector
+arithmetic is spelled out on tuples of floats (numpy's small arrays would allocate,
+which the kernels must not), and the articulated-body algorithm stays as the measured
+alternative and cross-check. Splitting it would mean moving :class:`DynamicsParams` or
+the ABA to modules of their own.
 """
 
 from __future__ import annotations
@@ -217,17 +225,20 @@ class DynamicsParams(NamedTuple):
 _kjit = numba.njit(cache=True, fastmath=False, _nrt=False)
 # The batch loops too, so that the row views ``q[k]`` cost no shared atomic operations.
 _pjit = numba.njit(cache=True, fastmath=False, parallel=True, _nrt=False)
-# Private helpers are inlined at Numba-IR level, so that they too run without
-# reference counting inside the kernels.
+# Private helpers: the small ones are compiled on their own like the kernels and LLVM
+# inlines them (measured: as fast as inlining them at Numba-IR level, and the kernels
+# compile in 9 s instead of 14 s). The recursions are inlined at Numba-IR level, so that
+# the flags each kernel passes fold away; :func:`_frames` must be, as its scratch
+# belongs to the stack frame of its caller.
 _ijit = numba.njit(cache=True, fastmath=False, inline="always")
 
 #: Largest number of joints the kernels accept (their scratch is a fixed stack buffer).
 MAX_JOINTS = 32
 
 # Scratch layout, one row per joint: E (rotation of joint i in its parent, 9, from
-# column 0), the
-# RNEA force and moment (6), the composite rigid-body inertia m, m*c, I_origin (10),
-# then one row of the mass matrix (n).
+# column 0), the link force and moment (6), the composite rigid-body inertia m, m*c,
+# I_origin (10; the C^T qd recursion keeps the link velocity there), then one row of
+# the mass matrix (n).
 _F = 9
 _N = 12
 _CM = 15
@@ -273,15 +284,112 @@ def _stack_array(typingctx, rows, cols):
     return arrty(types.intp, types.intp), codegen
 
 
-@_ijit
-def _scratch(n):
-    return _stack_array(n, _W + n)
+# --------------------------------------------------------------------------------- #
+# 3-vectors as tuples (the compiled code keeps them in registers) and the scratch rows
 
 
-@_ijit
-def _fill_nan(out):
-    for i in range(out.shape[0]):
-        out[i] = np.nan
+@_kjit
+def _get(a, i, c):
+    """``(a[i, c], a[i, c + 1], a[i, c + 2])``."""
+    return (a[i, c], a[i, c + 1], a[i, c + 2])
+
+
+@_kjit
+def _xyz(a):
+    return (a[0], a[1], a[2])
+
+
+@_kjit
+def _put(a, i, c, v):
+    a[i, c] = v[0]
+    a[i, c + 1] = v[1]
+    a[i, c + 2] = v[2]
+
+
+@_kjit
+def _rot(w, i):
+    """``E_i`` (row-major 9-tuple) from scratch row ``i``."""
+    return (w[i, 0], w[i, 1], w[i, 2], w[i, 3], w[i, 4], w[i, 5],
+            w[i, 6], w[i, 7], w[i, 8])
+
+
+@_kjit
+def _mul(e, v):
+    """``E v``."""
+    return (e[0] * v[0] + e[1] * v[1] + e[2] * v[2], e[3] * v[0] + e[4] * v[1] + e[5] * v[2],
+            e[6] * v[0] + e[7] * v[1] + e[8] * v[2])
+
+
+@_kjit
+def _tmul(e, v):
+    """``E^T v``: a parent-frame vector in the child's frame."""
+    return (e[0] * v[0] + e[3] * v[1] + e[6] * v[2], e[1] * v[0] + e[4] * v[1] + e[7] * v[2],
+            e[2] * v[0] + e[5] * v[1] + e[8] * v[2])
+
+
+@_kjit
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@_kjit
+def _add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+@_kjit
+def _scale(s, a):
+    return (s * a[0], s * a[1], s * a[2])
+
+
+@_kjit
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@_kjit
+def _sym(a, i):
+    """Symmetric ``a[i]`` (3x3) as ``(xx, yy, zz, xy, yz, xz)`` (upper triangle read)."""
+    return (a[i, 0, 0], a[i, 1, 1], a[i, 2, 2], a[i, 0, 1], a[i, 1, 2], a[i, 0, 2])
+
+
+@_kjit
+def _symmul(s, v):
+    """``S v`` for ``S`` as from :func:`_sym`."""
+    return (s[0] * v[0] + s[3] * v[1] + s[5] * v[2], s[3] * v[0] + s[1] * v[1] + s[4] * v[2],
+            s[5] * v[0] + s[4] * v[1] + s[2] * v[2])
+
+
+@_kjit
+def _to_parent(e, r, f, n):
+    """Force ``f`` and moment ``n`` (child frame, about its origin) in the parent's frame,
+    about the parent's origin; ``r`` is the child's origin in the parent."""
+    g = _mul(e, f)
+    return g, _add(_mul(e, n), _cross(r, g))
+
+
+@_kjit
+def _velocity(e, r, om, v, qdi):
+    """Angular velocity and origin velocity of link ``i`` (own frame) from its parent's."""
+    lw = _tmul(e, om)
+    return (lw[0], lw[1], lw[2] + qdi), _tmul(e, _add(v, _cross(om, r)))
+
+
+@_kjit
+def _origin_inertia(p, i):
+    """Link ``i``'s mass, first moment ``m c`` and rotational inertia about its joint
+    origin ``I_c + m (c.c 1 - c c^T)`` (as from :func:`_sym`)."""
+    m = p.mass[i]
+    cx, cy, cz = _get(p.com, i, 0)
+    s = _sym(p.inertia, i)
+    return m, (m * cx, m * cy, m * cz), (
+        s[0] + m * (cy * cy + cz * cz), s[1] + m * (cx * cx + cz * cz),
+        s[2] + m * (cx * cx + cy * cy), s[3] - m * cx * cy, s[4] - m * cy * cz,
+        s[5] - m * cx * cz)
+
+
+# --------------------------------------------------------------------------------- #
+# recursions over the scratch rows
 
 
 @_ijit
@@ -300,134 +408,72 @@ def _rotations(p, q, w):
 
 
 @_ijit
-def _rnea(p, qd, qdd, use_qd, use_qdd, gx, gy, gz, w, out):
+def _frames(p, q, out):
+    """Scratch rows with the rotations of :func:`_rotations`, and whether the chain fits
+    in them (if not, ``out`` is set to NaN)."""
+    n = min(q.shape[0], MAX_JOINTS)
+    w = _stack_array(n, _W + n)
+    if q.shape[0] > MAX_JOINTS:
+        out[:] = np.nan
+        return w, False
+    _rotations(p, q, w)
+    return w, True
+
+
+@_ijit
+def _backward(p, w, momentum, out):
+    """Tip to base: the force and moment of each subtree (own frame, about its origin),
+    summed from the links' in ``w[i, _F]``, ``w[i, _N]``; ``out[i]`` is its z moment
+    (RNEA) or, with ``momentum`` (link momenta there, link velocities in ``w[i, _CM]``),
+    ``-z . (v x* H)`` (``C^T qd``)."""
+    f = nm = (0.0, 0.0, 0.0)
+    for i in range(out.shape[0] - 1, -1, -1):
+        f = _add(f, _get(w, i, _F))
+        nm = _add(nm, _get(w, i, _N))
+        if momentum:
+            # angular part of v x* H is w x H_n + v x H_f
+            out[i] = -(_cross(_get(w, i, _CM), nm)[2] + _cross(_get(w, i, _CM + 3), f)[2])
+        else:
+            out[i] = nm[2]
+        if i > 0:
+            f, nm = _to_parent(_rot(w, i), _get(p.pos, i, 0), f, nm)
+
+
+@_ijit
+def _rnea(p, qd, qdd, use_qd, use_qdd, g, w, out):
     """Rigid-body RNEA torque into ``out`` from rotations already in ``w``.
 
     ``use_qd`` / ``use_qdd`` false mean zero velocity / acceleration (the arrays are
-    then not read). ``(gx, gy, gz)`` is the gravitational acceleration. No armature,
+    then not read). ``g`` is the gravitational acceleration (3-tuple). No armature,
     no friction.
     """
-    n = out.shape[0]
-    mass = p.mass
-    com = p.com
-    inertia = p.inertia
-    pos = p.pos
     # angular velocity, angular acceleration and linear acceleration of the origin
     # of the current frame, in its own coordinates; gravity enters as an upward
     # acceleration of the base.
-    wx = wy = wz = 0.0
-    dx = dy = dz = 0.0
-    ax = -gx
-    ay = -gy
-    az = -gz
-    for i in range(n):
-        px = pos[i, 0]
-        py = pos[i, 1]
-        pz = pos[i, 2]
+    om = d = (0.0, 0.0, 0.0)
+    a = (-g[0], -g[1], -g[2])
+    for i in range(out.shape[0]):
+        e = _rot(w, i)
+        r = _get(p.pos, i, 0)
         # acceleration of this joint's origin, parent coordinates
-        tx = wy * pz - wz * py
-        ty = wz * px - wx * pz
-        tz = wx * py - wy * px
-        bx = ax + (dy * pz - dz * py) + (wy * tz - wz * ty)
-        by = ay + (dz * px - dx * pz) + (wz * tx - wx * tz)
-        bz = az + (dx * py - dy * px) + (wx * ty - wy * tx)
-        e0 = w[i, 0]
-        e1 = w[i, 1]
-        e2 = w[i, 2]
-        e3 = w[i, 3]
-        e4 = w[i, 4]
-        e5 = w[i, 5]
-        e6 = w[i, 6]
-        e7 = w[i, 7]
-        e8 = w[i, 8]
-        # into this joint's coordinates: x_i = E^T x_parent
-        lwx = e0 * wx + e3 * wy + e6 * wz
-        lwy = e1 * wx + e4 * wy + e7 * wz
-        lwz = e2 * wx + e5 * wy + e8 * wz
-        ldx = e0 * dx + e3 * dy + e6 * dz
-        ldy = e1 * dx + e4 * dy + e7 * dz
-        ldz = e2 * dx + e5 * dy + e8 * dz
-        ax = e0 * bx + e3 * by + e6 * bz
-        ay = e1 * bx + e4 * by + e7 * bz
-        az = e2 * bx + e5 * by + e8 * bz
-        wx = lwx
-        wy = lwy
-        wz = lwz
-        dx = ldx
-        dy = ldy
-        dz = ldz
+        b = _add(_add(a, _cross(d, r)), _cross(om, _cross(om, r)))
+        om = _tmul(e, om)
+        d = _tmul(e, d)
+        a = _tmul(e, b)
         if use_qd:
             v = qd[i]
-            wz += v
-            # (E^T w_parent) x (z qd)
-            dx += lwy * v
-            dy -= lwx * v
+            d = (d[0] + om[1] * v, d[1] - om[0] * v, d[2])  # (E^T w_parent) x (z qd)
+            om = (om[0], om[1], om[2] + v)
         if use_qdd:
-            dz += qdd[i]
-        # Newton-Euler of link i about its centre of mass
-        cx = com[i, 0]
-        cy = com[i, 1]
-        cz = com[i, 2]
-        m = mass[i]
-        tx = wy * cz - wz * cy
-        ty = wz * cx - wx * cz
-        tz = wx * cy - wy * cx
-        fx = m * (ax + (dy * cz - dz * cy) + (wy * tz - wz * ty))
-        fy = m * (ay + (dz * cx - dx * cz) + (wz * tx - wx * tz))
-        fz = m * (az + (dx * cy - dy * cx) + (wx * ty - wy * tx))
-        ixx = inertia[i, 0, 0]
-        iyy = inertia[i, 1, 1]
-        izz = inertia[i, 2, 2]
-        ixy = inertia[i, 0, 1]
-        iyz = inertia[i, 1, 2]
-        ixz = inertia[i, 0, 2]
-        hx = ixx * wx + ixy * wy + ixz * wz
-        hy = ixy * wx + iyy * wy + iyz * wz
-        hz = ixz * wx + iyz * wy + izz * wz
-        w[i, _F] = fx
-        w[i, _F + 1] = fy
-        w[i, _F + 2] = fz
-        # moment about the joint origin: I_c dw + w x I_c w + c x F
-        w[i, _N] = (ixx * dx + ixy * dy + ixz * dz) + (wy * hz - wz * hy) + (cy * fz - cz * fy)
-        w[i, _N + 1] = (ixy * dx + iyy * dy + iyz * dz) + (wz * hx - wx * hz) + (cz * fx - cx * fz)
-        w[i, _N + 2] = (ixz * dx + iyz * dy + izz * dz) + (wx * hy - wy * hx) + (cx * fy - cy * fx)
-    # backward: wrench transmitted through each joint, in its own frame
-    fx = fy = fz = 0.0
-    nx = ny = nz = 0.0
-    for i in range(n - 1, -1, -1):
-        fx += w[i, _F]
-        fy += w[i, _F + 1]
-        fz += w[i, _F + 2]
-        nx += w[i, _N]
-        ny += w[i, _N + 1]
-        nz += w[i, _N + 2]
-        out[i] = nz
-        if i > 0:
-            e0 = w[i, 0]
-            e1 = w[i, 1]
-            e2 = w[i, 2]
-            e3 = w[i, 3]
-            e4 = w[i, 4]
-            e5 = w[i, 5]
-            e6 = w[i, 6]
-            e7 = w[i, 7]
-            e8 = w[i, 8]
-            px = pos[i, 0]
-            py = pos[i, 1]
-            pz = pos[i, 2]
-            # to the parent's coordinates and about the parent's origin
-            gfx = e0 * fx + e1 * fy + e2 * fz
-            gfy = e3 * fx + e4 * fy + e5 * fz
-            gfz = e6 * fx + e7 * fy + e8 * fz
-            gnx = e0 * nx + e1 * ny + e2 * nz
-            gny = e3 * nx + e4 * ny + e5 * nz
-            gnz = e6 * nx + e7 * ny + e8 * nz
-            fx = gfx
-            fy = gfy
-            fz = gfz
-            nx = gnx + (py * gfz - pz * gfy)
-            ny = gny + (pz * gfx - px * gfz)
-            nz = gnz + (px * gfy - py * gfx)
+            d = (d[0], d[1], d[2] + qdd[i])
+        # Newton-Euler of link i about its centre of mass; moment about the joint
+        # origin: I_c dw + w x I_c w + c x F
+        c = _get(p.com, i, 0)
+        f = _scale(p.mass[i], _add(_add(a, _cross(d, c)), _cross(om, _cross(om, c))))
+        s = _sym(p.inertia, i)
+        _put(w, i, _F, f)
+        _put(w, i, _N, _add(_add(_symmul(s, d), _cross(om, _symmul(s, om))), _cross(c, f)))
+    _backward(p, w, False, out)
 
 
 @_ijit
@@ -437,54 +483,20 @@ def _crba(p, w):
     Needs the rotations in ``w``; fills the full symmetric matrix.
     """
     n = w.shape[0]
-    mass = p.mass
-    com = p.com
-    inertia = p.inertia
-    pos = p.pos
-    # each link's inertia about its joint origin: m, h = m c, I_o = I_c + m (c.c 1 - c c^T)
     for i in range(n):
-        m = mass[i]
-        cx = com[i, 0]
-        cy = com[i, 1]
-        cz = com[i, 2]
+        m, h, s = _origin_inertia(p, i)
         w[i, _CM] = m
-        w[i, _CH] = m * cx
-        w[i, _CH + 1] = m * cy
-        w[i, _CH + 2] = m * cz
-        w[i, _CI] = inertia[i, 0, 0] + m * (cy * cy + cz * cz)
-        w[i, _CI + 1] = inertia[i, 1, 1] + m * (cx * cx + cz * cz)
-        w[i, _CI + 2] = inertia[i, 2, 2] + m * (cx * cx + cy * cy)
-        w[i, _CI + 3] = inertia[i, 0, 1] - m * cx * cy
-        w[i, _CI + 4] = inertia[i, 1, 2] - m * cy * cz
-        w[i, _CI + 5] = inertia[i, 0, 2] - m * cx * cz
+        _put(w, i, _CH, h)
+        _put(w, i, _CI, s[:3])
+        _put(w, i, _CI + 3, s[3:])
     # composite inertias: add each subtree to its parent
     for i in range(n - 1, 0, -1):
-        e0 = w[i, 0]
-        e1 = w[i, 1]
-        e2 = w[i, 2]
-        e3 = w[i, 3]
-        e4 = w[i, 4]
-        e5 = w[i, 5]
-        e6 = w[i, 6]
-        e7 = w[i, 7]
-        e8 = w[i, 8]
+        e0, e1, e2, e3, e4, e5, e6, e7, e8 = e = _rot(w, i)
         m = w[i, _CM]
-        hx = w[i, _CH]
-        hy = w[i, _CH + 1]
-        hz = w[i, _CH + 2]
-        ixx = w[i, _CI]
-        iyy = w[i, _CI + 1]
-        izz = w[i, _CI + 2]
-        ixy = w[i, _CI + 3]
-        iyz = w[i, _CI + 4]
-        ixz = w[i, _CI + 5]
-        px = pos[i, 0]
-        py = pos[i, 1]
-        pz = pos[i, 2]
-        # h' = E h
-        gx = e0 * hx + e1 * hy + e2 * hz
-        gy = e3 * hx + e4 * hy + e5 * hz
-        gz = e6 * hx + e7 * hy + e8 * hz
+        ixx, iyy, izz = _get(w, i, _CI)
+        ixy, iyz, ixz = _get(w, i, _CI + 3)
+        px, py, pz = r = _get(p.pos, i, 0)
+        gx, gy, gz = g = _mul(e, _get(w, i, _CH))  # h' = E h
         # T = E I_o, then J = T E^T (upper triangle)
         t0 = e0 * ixx + e1 * ixy + e2 * ixz
         t1 = e0 * ixy + e1 * iyy + e2 * iyz
@@ -495,65 +507,30 @@ def _crba(p, w):
         t6 = e6 * ixx + e7 * ixy + e8 * ixz
         t7 = e6 * ixy + e7 * iyy + e8 * iyz
         t8 = e6 * ixz + e7 * iyz + e8 * izz
-        jxx = t0 * e0 + t1 * e1 + t2 * e2
-        jyy = t3 * e3 + t4 * e4 + t5 * e5
-        jzz = t6 * e6 + t7 * e7 + t8 * e8
-        jxy = t0 * e3 + t1 * e4 + t2 * e5
-        jyz = t3 * e6 + t4 * e7 + t5 * e8
-        jxz = t0 * e6 + t1 * e7 + t2 * e8
         # parallel-axis shift from the child's origin p to the parent's origin
-        s = m * (px * px + py * py + pz * pz) + 2.0 * (px * gx + py * gy + pz * gz)
+        s = m * _dot(r, r) + 2.0 * _dot(r, g)
         k = i - 1
         w[k, _CM] += m
-        w[k, _CH] += m * px + gx
-        w[k, _CH + 1] += m * py + gy
-        w[k, _CH + 2] += m * pz + gz
-        w[k, _CI] += jxx + s - m * px * px - 2.0 * px * gx
-        w[k, _CI + 1] += jyy + s - m * py * py - 2.0 * py * gy
-        w[k, _CI + 2] += jzz + s - m * pz * pz - 2.0 * pz * gz
-        w[k, _CI + 3] += jxy - m * px * py - (px * gy + gx * py)
-        w[k, _CI + 4] += jyz - m * py * pz - (py * gz + gy * pz)
-        w[k, _CI + 5] += jxz - m * px * pz - (px * gz + gx * pz)
+        _put(w, k, _CH, _add(_get(w, k, _CH), _add(_scale(m, r), g)))
+        w[k, _CI] += (t0 * e0 + t1 * e1 + t2 * e2) + s - m * px * px - 2.0 * px * gx
+        w[k, _CI + 1] += (t3 * e3 + t4 * e4 + t5 * e5) + s - m * py * py - 2.0 * py * gy
+        w[k, _CI + 2] += (t6 * e6 + t7 * e7 + t8 * e8) + s - m * pz * pz - 2.0 * pz * gz
+        w[k, _CI + 3] += (t0 * e3 + t1 * e4 + t2 * e5) - m * px * py - (px * gy + gx * py)
+        w[k, _CI + 4] += (t3 * e6 + t4 * e7 + t5 * e8) - m * py * pz - (py * gz + gy * pz)
+        w[k, _CI + 5] += (t0 * e6 + t1 * e7 + t2 * e8) - m * px * pz - (px * gz + gx * pz)
     # column i: the wrench that a unit acceleration of joint i needs from the composite
     # of links i..n-1, carried towards the base; its z moment at joint j is M[j, i].
     for i in range(n):
-        nx = w[i, _CI + 5]
-        ny = w[i, _CI + 4]
-        nz = w[i, _CI + 2]
-        fx = -w[i, _CH + 1]
-        fy = w[i, _CH]
-        fz = 0.0
-        w[i, _W + i] = nz
+        f = (-w[i, _CH + 1], w[i, _CH], 0.0)
+        nm = (w[i, _CI + 5], w[i, _CI + 4], w[i, _CI + 2])
+        w[i, _W + i] = nm[2]
         for j in range(i, 0, -1):
-            e0 = w[j, 0]
-            e1 = w[j, 1]
-            e2 = w[j, 2]
-            e3 = w[j, 3]
-            e4 = w[j, 4]
-            e5 = w[j, 5]
-            e6 = w[j, 6]
-            e7 = w[j, 7]
-            e8 = w[j, 8]
-            px = pos[j, 0]
-            py = pos[j, 1]
-            pz = pos[j, 2]
-            gfx = e0 * fx + e1 * fy + e2 * fz
-            gfy = e3 * fx + e4 * fy + e5 * fz
-            gfz = e6 * fx + e7 * fy + e8 * fz
-            gnx = e0 * nx + e1 * ny + e2 * nz
-            gny = e3 * nx + e4 * ny + e5 * nz
-            gnz = e6 * nx + e7 * ny + e8 * nz
-            fx = gfx
-            fy = gfy
-            fz = gfz
-            nx = gnx + (py * gfz - pz * gfy)
-            ny = gny + (pz * gfx - px * gfz)
-            nz = gnz + (px * gfy - py * gfx)
-            w[j - 1, _W + i] = nz
-            w[i, _W + j - 1] = nz
+            f, nm = _to_parent(_rot(w, j), _get(p.pos, j, 0), f, nm)
+            w[j - 1, _W + i] = nm[2]
+            w[i, _W + j - 1] = nm[2]
 
 
-@_ijit
+@_kjit
 def _friction_at(p, i, v):
     """Friction torque on joint ``i`` at joint velocity ``v`` (rad/s), N m."""
     t = p.viscous[i] * v
@@ -565,40 +542,25 @@ def _friction_at(p, i, v):
 
 
 @_ijit
-def _friction(p, qd, out):
-    """``out = friction_torque(qd)``, the torque friction exerts on the joints."""
-    for i in range(qd.shape[0]):
-        out[i] = _friction_at(p, i, qd[i])
-
-
-@_ijit
-def _cholesky_inplace(a):
-    """Overwrite the lower triangle of SPD ``a`` with its Cholesky factor ``L``.
-
-    The diagonal holds ``1 / L_jj``. Returns False (and leaves ``a`` partly
-    overwritten) if ``a`` is not numerically positive definite.
-    """
-    n = a.shape[0]
-    for j in range(n):
-        s = a[j, j]
-        for k in range(j):
-            s -= a[j, k] * a[j, k]
-        if not s > 0.0:
-            return False
-        inv = 1.0 / math.sqrt(s)
-        a[j, j] = inv
-        for i in range(j + 1, n):
-            t = a[i, j]
-            for k in range(j):
-                t -= a[i, k] * a[j, k]
-            a[i, j] = t * inv
-    return True
-
-
-@_ijit
-def _cholesky_subst(l, b, out):
-    """Solve ``L L^T x = b`` with the factor of :func:`_cholesky_inplace`; ``out`` may be ``b``."""
+def _cholesky_solve(l, b, out):
+    """Solve ``M x = b``, ``M`` SPD given by its lower triangle ``l``, which is
+    overwritten (with ``L`` and ``1 / L_jj`` on the diagonal); ``out`` may be ``b``, and
+    is NaN if ``M`` is not numerically positive definite."""
     n = b.shape[0]
+    for j in range(n):
+        s = l[j, j]
+        for k in range(j):
+            s -= l[j, k] * l[j, k]
+        if not s > 0.0:
+            out[:] = np.nan
+            return
+        inv = 1.0 / math.sqrt(s)
+        l[j, j] = inv
+        for i in range(j + 1, n):
+            t = l[i, j]
+            for k in range(j):
+                t -= l[i, k] * l[j, k]
+            l[i, j] = t * inv
     for i in range(n):
         t = b[i]
         for k in range(i):
@@ -634,16 +596,11 @@ def inverse_dynamics(p, q, qd, qdd, out):
     out : ndarray of shape (n,)
         Written with the joint torques, N m.
     """
-    if q.shape[0] > MAX_JOINTS:
-        _fill_nan(out)
-        return
-    w = _scratch(q.shape[0])
-    _rotations(p, q, w)
-    g = p.gravity
-    _rnea(p, qd, qdd, True, True, g[0], g[1], g[2], w, out)
-    armature = p.armature
-    for i in range(q.shape[0]):
-        out[i] += armature[i] * qdd[i] - _friction_at(p, i, qd[i])
+    w, ok = _frames(p, q, out)
+    if ok:
+        _rnea(p, qd, qdd, True, True, _xyz(p.gravity), w, out)
+        for i in range(q.shape[0]):
+            out[i] += p.armature[i] * qdd[i] - _friction_at(p, i, qd[i])
 
 
 @_kjit
@@ -659,18 +616,13 @@ def mass_matrix(p, q, out):
     out : ndarray of shape (n, n)
         Written with ``M``, kg m^2 (full symmetric matrix).
     """
-    n = q.shape[0]
-    if n > MAX_JOINTS:
-        for i in range(n):
-            _fill_nan(out[i])
-        return
-    w = _scratch(n)
-    _rotations(p, q, w)
-    _crba(p, w)
-    for i in range(n):
-        for j in range(n):
-            out[i, j] = w[i, _W + j]
-        out[i, i] += p.armature[i]
+    w, ok = _frames(p, q, out)
+    if ok:
+        _crba(p, w)
+        for i in range(q.shape[0]):
+            for j in range(q.shape[0]):
+                out[i, j] = w[i, _W + j]
+            out[i, i] += p.armature[i]
 
 
 @_kjit
@@ -686,13 +638,9 @@ def gravity_torque(p, q, out):
     out : ndarray of shape (n,)
         Written with ``g(q)``, N m.
     """
-    if q.shape[0] > MAX_JOINTS:
-        _fill_nan(out)
-        return
-    w = _scratch(q.shape[0])
-    _rotations(p, q, w)
-    g = p.gravity
-    _rnea(p, q, q, False, False, g[0], g[1], g[2], w, out)
+    w, ok = _frames(p, q, out)
+    if ok:
+        _rnea(p, q, q, False, False, _xyz(p.gravity), w, out)
 
 
 @_kjit
@@ -710,12 +658,9 @@ def coriolis_torque(p, q, qd, out):
     out : ndarray of shape (n,)
         Written with ``C qd``, N m.
     """
-    if q.shape[0] > MAX_JOINTS:
-        _fill_nan(out)
-        return
-    w = _scratch(q.shape[0])
-    _rotations(p, q, w)
-    _rnea(p, qd, qd, True, False, 0.0, 0.0, 0.0, w, out)
+    w, ok = _frames(p, q, out)
+    if ok:
+        _rnea(p, qd, qd, True, False, (0.0, 0.0, 0.0), w, out)
 
 
 @_kjit
@@ -738,111 +683,21 @@ def coriolis_transpose_torque(p, q, qd, out):
     out : ndarray of shape (n,)
         Written with ``C^T qd``, N m.
     """
-    n = q.shape[0]
-    if n > MAX_JOINTS:
-        _fill_nan(out)
+    w, ok = _frames(p, q, out)
+    if not ok:
         return
-    w = _scratch(n)
-    _rotations(p, q, w)
-    mass = p.mass
-    com = p.com
-    inertia = p.inertia
-    pos = p.pos
-    # forward: angular velocity and origin velocity of each link (own coordinates),
-    # stored in the composite-inertia columns, and the link momentum about its origin
-    wx = wy = wz = 0.0
-    vx = vy = vz = 0.0
-    for i in range(n):
-        px = pos[i, 0]
-        py = pos[i, 1]
-        pz = pos[i, 2]
-        bx = vx + (wy * pz - wz * py)
-        by = vy + (wz * px - wx * pz)
-        bz = vz + (wx * py - wy * px)
-        e0 = w[i, 0]
-        e1 = w[i, 1]
-        e2 = w[i, 2]
-        e3 = w[i, 3]
-        e4 = w[i, 4]
-        e5 = w[i, 5]
-        e6 = w[i, 6]
-        e7 = w[i, 7]
-        e8 = w[i, 8]
-        lwx = e0 * wx + e3 * wy + e6 * wz
-        lwy = e1 * wx + e4 * wy + e7 * wz
-        lwz = e2 * wx + e5 * wy + e8 * wz
-        vx = e0 * bx + e3 * by + e6 * bz
-        vy = e1 * bx + e4 * by + e7 * bz
-        vz = e2 * bx + e5 * by + e8 * bz
-        wx = lwx
-        wy = lwy
-        wz = lwz + qd[i]
-        cx = com[i, 0]
-        cy = com[i, 1]
-        cz = com[i, 2]
-        m = mass[i]
-        fx = m * (vx + (wy * cz - wz * cy))
-        fy = m * (vy + (wz * cx - wx * cz))
-        fz = m * (vz + (wx * cy - wy * cx))
-        w[i, _CM] = wx
-        w[i, _CM + 1] = wy
-        w[i, _CM + 2] = wz
-        w[i, _CM + 3] = vx
-        w[i, _CM + 4] = vy
-        w[i, _CM + 5] = vz
-        w[i, _F] = fx
-        w[i, _F + 1] = fy
-        w[i, _F + 2] = fz
-        ixx = inertia[i, 0, 0]
-        iyy = inertia[i, 1, 1]
-        izz = inertia[i, 2, 2]
-        ixy = inertia[i, 0, 1]
-        iyz = inertia[i, 1, 2]
-        ixz = inertia[i, 0, 2]
-        w[i, _N] = (ixx * wx + ixy * wy + ixz * wz) + (cy * fz - cz * fy)
-        w[i, _N + 1] = (ixy * wx + iyy * wy + iyz * wz) + (cz * fx - cx * fz)
-        w[i, _N + 2] = (ixz * wx + iyz * wy + izz * wz) + (cx * fy - cy * fx)
-    # backward: subtree momentum H_k about joint k's origin, k's coordinates
-    fx = fy = fz = 0.0
-    nx = ny = nz = 0.0
-    for i in range(n - 1, -1, -1):
-        fx += w[i, _F]
-        fy += w[i, _F + 1]
-        fz += w[i, _F + 2]
-        nx += w[i, _N]
-        ny += w[i, _N + 1]
-        nz += w[i, _N + 2]
-        wx = w[i, _CM]
-        wy = w[i, _CM + 1]
-        vx = w[i, _CM + 3]
-        vy = w[i, _CM + 4]
-        # -z . (v x* H): angular part of v x* H is w x H_n + v x H_f
-        out[i] = -((wx * ny - wy * nx) + (vx * fy - vy * fx))
-        if i > 0:
-            e0 = w[i, 0]
-            e1 = w[i, 1]
-            e2 = w[i, 2]
-            e3 = w[i, 3]
-            e4 = w[i, 4]
-            e5 = w[i, 5]
-            e6 = w[i, 6]
-            e7 = w[i, 7]
-            e8 = w[i, 8]
-            px = pos[i, 0]
-            py = pos[i, 1]
-            pz = pos[i, 2]
-            gfx = e0 * fx + e1 * fy + e2 * fz
-            gfy = e3 * fx + e4 * fy + e5 * fz
-            gfz = e6 * fx + e7 * fy + e8 * fz
-            gnx = e0 * nx + e1 * ny + e2 * nz
-            gny = e3 * nx + e4 * ny + e5 * nz
-            gnz = e6 * nx + e7 * ny + e8 * nz
-            fx = gfx
-            fy = gfy
-            fz = gfz
-            nx = gnx + (py * gfz - pz * gfy)
-            ny = gny + (pz * gfx - px * gfz)
-            nz = gnz + (px * gfy - py * gfx)
+    # each link's angular and origin velocity (kept in the composite-inertia columns)
+    # and its momentum about its origin (in the wrench columns), own coordinates
+    om = v = (0.0, 0.0, 0.0)
+    for i in range(q.shape[0]):
+        om, v = _velocity(_rot(w, i), _get(p.pos, i, 0), om, v, qd[i])
+        c = _get(p.com, i, 0)
+        f = _scale(p.mass[i], _add(v, _cross(om, c)))
+        _put(w, i, _CM, om)
+        _put(w, i, _CM + 3, v)
+        _put(w, i, _F, f)
+        _put(w, i, _N, _add(_symmul(_sym(p.inertia, i), om), _cross(c, f)))
+    _backward(p, w, True, out)
 
 
 @_kjit
@@ -861,7 +716,8 @@ def friction_torque(p, qd, out):
     out : ndarray of shape (n,)
         Written with the friction torque, N m.
     """
-    _friction(p, qd, out)
+    for i in range(qd.shape[0]):
+        out[i] = _friction_at(p, i, qd[i])
 
 
 @_kjit
@@ -884,25 +740,16 @@ def forward_dynamics(p, q, qd, tau, out):
     out : ndarray of shape (n,)
         Written with the joint accelerations, rad/s^2.
     """
-    n = q.shape[0]
-    if n > MAX_JOINTS:
-        _fill_nan(out)
+    w, ok = _frames(p, q, out)
+    if not ok:
         return
-    w = _scratch(n)
-    _rotations(p, q, w)
-    g = p.gravity
-    _rnea(p, qd, qd, True, False, g[0], g[1], g[2], w, out)
+    _rnea(p, qd, qd, True, False, _xyz(p.gravity), w, out)
     _crba(p, w)
-    armature = p.armature
-    for i in range(n):
+    for i in range(q.shape[0]):
         # tau + friction_torque(qd) - (C qd + g)
         out[i] = tau[i] + _friction_at(p, i, qd[i]) - out[i]
-        w[i, _W + i] += armature[i]
-    m = w[:, _W:]
-    if _cholesky_inplace(m):
-        _cholesky_subst(m, out, out)
-    else:
-        _fill_nan(out)
+        w[i, _W + i] += p.armature[i]
+    _cholesky_solve(w[:, _W:], out, out)
 
 
 @_kjit
@@ -922,16 +769,13 @@ def cholesky_solve(m, b, out):
     """
     n = b.shape[0]
     if n > MAX_JOINTS:
-        _fill_nan(out)
+        out[:] = np.nan
         return
     l = _stack_array(n, n)
     for i in range(n):
         for j in range(i + 1):
             l[i, j] = m[i, j]
-    if _cholesky_inplace(l):
-        _cholesky_subst(l, b, out)
-    else:
-        _fill_nan(out)
+    _cholesky_solve(l, b, out)
 
 
 # --------------------------------------------------------------------------------- #
@@ -940,15 +784,15 @@ def cholesky_solve(m, b, out):
 
 
 @_ijit
-def _rot_congruence(w, i, src, dst, t):
-    """``w[i, dst] = E w[i, src] E^T`` for 3x3 blocks, ``t`` a 9-vector temporary."""
+def _rot_congruence(w, i, src, t):
+    """``w[i, src] = E w[i, src] E^T`` for a 3x3 block, ``t`` a 9-vector temporary."""
     for r in range(3):
         for c in range(3):
             t[3 * r + c] = (w[i, 3 * r] * w[i, src + c] + w[i, 3 * r + 1] * w[i, src + 3 + c]
                             + w[i, 3 * r + 2] * w[i, src + 6 + c])
     for r in range(3):
         for c in range(3):
-            w[i, dst + 3 * r + c] = (t[3 * r] * w[i, 3 * c] + t[3 * r + 1] * w[i, 3 * c + 1]
+            w[i, src + 3 * r + c] = (t[3 * r] * w[i, 3 * c] + t[3 * r + 1] * w[i, 3 * c + 1]
                                      + t[3 * r + 2] * w[i, 3 * c + 2])
 
 
@@ -957,106 +801,39 @@ def _forward_dynamics_aba(p, q, qd, tau, out):
     """:func:`forward_dynamics` by Featherstone's articulated-body algorithm."""
     n = q.shape[0]
     if n > MAX_JOINTS:
-        _fill_nan(out)
+        out[:] = np.nan
         return
     w = _stack_array(n + 1, _AW)
     t = w[n]
     _rotations(p, q, w)
-    mass = p.mass
-    com = p.com
-    inertia = p.inertia
-    pos = p.pos
     # pass 1: velocities, velocity-product accelerations, rigid inertias, bias forces
-    wx = wy = wz = 0.0
-    vx = vy = vz = 0.0
+    om = v = (0.0, 0.0, 0.0)
     for i in range(n):
-        px = pos[i, 0]
-        py = pos[i, 1]
-        pz = pos[i, 2]
-        bx = vx + (wy * pz - wz * py)
-        by = vy + (wz * px - wx * pz)
-        bz = vz + (wx * py - wy * px)
-        e0 = w[i, 0]
-        e1 = w[i, 1]
-        e2 = w[i, 2]
-        e3 = w[i, 3]
-        e4 = w[i, 4]
-        e5 = w[i, 5]
-        e6 = w[i, 6]
-        e7 = w[i, 7]
-        e8 = w[i, 8]
-        lwx = e0 * wx + e3 * wy + e6 * wz
-        lwy = e1 * wx + e4 * wy + e7 * wz
-        lwz = e2 * wx + e5 * wy + e8 * wz
-        vx = e0 * bx + e3 * by + e6 * bz
-        vy = e1 * bx + e4 * by + e7 * bz
-        vz = e2 * bx + e5 * by + e8 * bz
-        v = qd[i]
-        wx = lwx
-        wy = lwy
-        wz = lwz + v
+        om, v = _velocity(_rot(w, i), _get(p.pos, i, 0), om, v, qd[i])
+        s = qd[i]
         # c = v_i x (S qd_i)
-        w[i, _AC] = wy * v
-        w[i, _AC + 1] = -wx * v
-        w[i, _AC + 2] = 0.0
-        w[i, _AC + 3] = vy * v
-        w[i, _AC + 4] = -vx * v
-        w[i, _AC + 5] = 0.0
-        m = mass[i]
-        cx = com[i, 0]
-        cy = com[i, 1]
-        cz = com[i, 2]
-        hx = m * cx
-        hy = m * cy
-        hz = m * cz
-        ixx = inertia[i, 0, 0] + m * (cy * cy + cz * cz)
-        iyy = inertia[i, 1, 1] + m * (cx * cx + cz * cz)
-        izz = inertia[i, 2, 2] + m * (cx * cx + cy * cy)
-        ixy = inertia[i, 0, 1] - m * cx * cy
-        iyz = inertia[i, 1, 2] - m * cy * cz
-        ixz = inertia[i, 0, 2] - m * cx * cz
-        w[i, _AA] = ixx
-        w[i, _AA + 1] = ixy
-        w[i, _AA + 2] = ixz
-        w[i, _AA + 3] = ixy
-        w[i, _AA + 4] = iyy
-        w[i, _AA + 5] = iyz
-        w[i, _AA + 6] = ixz
-        w[i, _AA + 7] = iyz
-        w[i, _AA + 8] = izz
-        # B = skew(h), D = m 1
-        w[i, _AB] = 0.0
-        w[i, _AB + 1] = -hz
-        w[i, _AB + 2] = hy
-        w[i, _AB + 3] = hz
-        w[i, _AB + 4] = 0.0
-        w[i, _AB + 5] = -hx
-        w[i, _AB + 6] = -hy
-        w[i, _AB + 7] = hx
-        w[i, _AB + 8] = 0.0
-        for k in range(9):
-            w[i, _AD + k] = 0.0
-        w[i, _AD] = m
-        w[i, _AD + 4] = m
-        w[i, _AD + 8] = m
+        _put(w, i, _AC, (om[1] * s, -om[0] * s, 0.0))
+        _put(w, i, _AC + 3, (v[1] * s, -v[0] * s, 0.0))
+        m, h, (ixx, iyy, izz, ixy, iyz, ixz) = _origin_inertia(p, i)
+        # A = I_o, B = skew(h), D = m 1
+        _put(w, i, _AA, (ixx, ixy, ixz))
+        _put(w, i, _AA + 3, (ixy, iyy, iyz))
+        _put(w, i, _AA + 6, (ixz, iyz, izz))
+        _put(w, i, _AB, (0.0, -h[2], h[1]))
+        _put(w, i, _AB + 3, (h[2], 0.0, -h[0]))
+        _put(w, i, _AB + 6, (-h[1], h[0], 0.0))
+        _put(w, i, _AD, (m, 0.0, 0.0))
+        _put(w, i, _AD + 3, (0.0, m, 0.0))
+        _put(w, i, _AD + 6, (0.0, 0.0, m))
         # momentum (n_h, f_h) = I v, then pA = v x* (I v)
-        nhx = (ixx * wx + ixy * wy + ixz * wz) + (hy * vz - hz * vy)
-        nhy = (ixy * wx + iyy * wy + iyz * wz) + (hz * vx - hx * vz)
-        nhz = (ixz * wx + iyz * wy + izz * wz) + (hx * vy - hy * vx)
-        fhx = m * vx + (wy * hz - wz * hy)
-        fhy = m * vy + (wz * hx - wx * hz)
-        fhz = m * vz + (wx * hy - wy * hx)
-        w[i, _AP] = (wy * nhz - wz * nhy) + (vy * fhz - vz * fhy)
-        w[i, _AP + 1] = (wz * nhx - wx * nhz) + (vz * fhx - vx * fhz)
-        w[i, _AP + 2] = (wx * nhy - wy * nhx) + (vx * fhy - vy * fhx)
-        w[i, _AP + 3] = wy * fhz - wz * fhy
-        w[i, _AP + 4] = wz * fhx - wx * fhz
-        w[i, _AP + 5] = wx * fhy - wy * fhx
+        nh = _add(_symmul((ixx, iyy, izz, ixy, iyz, ixz), om), _cross(h, v))
+        fh = _add(_scale(m, v), _cross(om, h))
+        _put(w, i, _AP, _add(_cross(om, nh), _cross(v, fh)))
+        _put(w, i, _AP + 3, _cross(om, fh))
     # pass 2: articulated inertias and bias forces, tip to base
     for i in range(n - 1, -1, -1):
-        for k in range(3):
-            w[i, _AU + k] = w[i, _AA + 3 * k + 2]
-            w[i, _AU + 3 + k] = w[i, _AB + 6 + k]
+        _put(w, i, _AU, (w[i, _AA + 2], w[i, _AA + 5], w[i, _AA + 8]))
+        _put(w, i, _AU + 3, _get(w, i, _AB + 6))
         d = w[i, _AA + 8] + p.armature[i]
         u = tau[i] + _friction_at(p, i, qd[i]) - w[i, _AP + 2]
         w[i, _Ad] = d
@@ -1085,108 +862,42 @@ def _forward_dynamics_aba(p, q, qd, tau, out):
             w[i, _AP + r] = sa
             w[i, _AP + 3 + r] = sl
         # to the parent: rotate the blocks, then shift the reference point by p
-        _rot_congruence(w, i, _AA, _AA, t)
-        _rot_congruence(w, i, _AB, _AB, t)
-        _rot_congruence(w, i, _AD, _AD, t)
-        px = pos[i, 0]
-        py = pos[i, 1]
-        pz = pos[i, 2]
+        for block in (_AA, _AB, _AD):
+            _rot_congruence(w, i, block, t)
+        r = _get(p.pos, i, 0)
         k = i - 1
-        # K = B p^ (row r = B[r] x p), G = D p^ (row r = D[r] x p)
-        for r in range(3):
-            b0 = w[i, _AB + 3 * r]
-            b1 = w[i, _AB + 3 * r + 1]
-            b2 = w[i, _AB + 3 * r + 2]
-            t[3 * r] = b1 * pz - b2 * py
-            t[3 * r + 1] = b2 * px - b0 * pz
-            t[3 * r + 2] = b0 * py - b1 * px
-        for r in range(3):
+        # K = B p^ (row j = B[j] x p); A += A_i - K - K^T
+        for j in range(3):
+            t[3 * j], t[3 * j + 1], t[3 * j + 2] = _cross(_get(w, i, _AB + 3 * j), r)
+        for j in range(3):
             for c in range(3):
-                w[k, _AA + 3 * r + c] += w[i, _AA + 3 * r + c] - t[3 * r + c] - t[3 * c + r]
-        for r in range(3):
-            d0 = w[i, _AD + 3 * r]
-            d1 = w[i, _AD + 3 * r + 1]
-            d2 = w[i, _AD + 3 * r + 2]
-            t[3 * r] = d1 * pz - d2 * py
-            t[3 * r + 1] = d2 * px - d0 * pz
-            t[3 * r + 2] = d0 * py - d1 * px
-        # A -= p^ G (column c = p x G[:, c]); B += p^ D (column c = p x D[:, c])
+                w[k, _AA + 3 * j + c] += w[i, _AA + 3 * j + c] - t[3 * j + c] - t[3 * c + j]
+        # G = D p^ (row j = D[j] x p); A -= p^ G, B += B_i + p^ D (column-wise), D += D_i
+        for j in range(3):
+            t[3 * j], t[3 * j + 1], t[3 * j + 2] = _cross(_get(w, i, _AD + 3 * j), r)
         for c in range(3):
-            g0 = t[c]
-            g1 = t[3 + c]
-            g2 = t[6 + c]
-            w[k, _AA + c] -= py * g2 - pz * g1
-            w[k, _AA + 3 + c] -= pz * g0 - px * g2
-            w[k, _AA + 6 + c] -= px * g1 - py * g0
-            d0 = w[i, _AD + c]
-            d1 = w[i, _AD + 3 + c]
-            d2 = w[i, _AD + 6 + c]
-            w[k, _AB + c] += w[i, _AB + c] + (py * d2 - pz * d1)
-            w[k, _AB + 3 + c] += w[i, _AB + 3 + c] + (pz * d0 - px * d2)
-            w[k, _AB + 6 + c] += w[i, _AB + 6 + c] + (px * d1 - py * d0)
-            for r in range(3):
-                w[k, _AD + 3 * r + c] += w[i, _AD + 3 * r + c]
-        e0 = w[i, 0]
-        e1 = w[i, 1]
-        e2 = w[i, 2]
-        e3 = w[i, 3]
-        e4 = w[i, 4]
-        e5 = w[i, 5]
-        e6 = w[i, 6]
-        e7 = w[i, 7]
-        e8 = w[i, 8]
-        nx = w[i, _AP]
-        ny = w[i, _AP + 1]
-        nz = w[i, _AP + 2]
-        fx = w[i, _AP + 3]
-        fy = w[i, _AP + 4]
-        fz = w[i, _AP + 5]
-        gfx = e0 * fx + e1 * fy + e2 * fz
-        gfy = e3 * fx + e4 * fy + e5 * fz
-        gfz = e6 * fx + e7 * fy + e8 * fz
-        w[k, _AP] += e0 * nx + e1 * ny + e2 * nz + (py * gfz - pz * gfy)
-        w[k, _AP + 1] += e3 * nx + e4 * ny + e5 * nz + (pz * gfx - px * gfz)
-        w[k, _AP + 2] += e6 * nx + e7 * ny + e8 * nz + (px * gfy - py * gfx)
-        w[k, _AP + 3] += gfx
-        w[k, _AP + 4] += gfy
-        w[k, _AP + 5] += gfz
+            g = _cross(r, (t[c], t[3 + c], t[6 + c]))
+            b = _cross(r, (w[i, _AD + c], w[i, _AD + 3 + c], w[i, _AD + 6 + c]))
+            for j in range(3):
+                w[k, _AA + 3 * j + c] -= g[j]
+                w[k, _AB + 3 * j + c] += w[i, _AB + 3 * j + c] + b[j]
+                w[k, _AD + 3 * j + c] += w[i, _AD + 3 * j + c]
+        f, nm = _to_parent(_rot(w, i), r, _get(w, i, _AP + 3), _get(w, i, _AP))
+        _put(w, k, _AP, _add(_get(w, k, _AP), nm))
+        _put(w, k, _AP + 3, _add(_get(w, k, _AP + 3), f))
     # pass 3: accelerations, base to tip; gravity as an upward base acceleration
     g = p.gravity
-    dx = dy = dz = 0.0
-    ax = -g[0]
-    ay = -g[1]
-    az = -g[2]
+    dw = (0.0, 0.0, 0.0)
+    a = (-g[0], -g[1], -g[2])
     for i in range(n):
-        px = pos[i, 0]
-        py = pos[i, 1]
-        pz = pos[i, 2]
-        e0 = w[i, 0]
-        e1 = w[i, 1]
-        e2 = w[i, 2]
-        e3 = w[i, 3]
-        e4 = w[i, 4]
-        e5 = w[i, 5]
-        e6 = w[i, 6]
-        e7 = w[i, 7]
-        e8 = w[i, 8]
+        e = _rot(w, i)
         # spatial (not classical) acceleration: a_i = X a_parent + c_i
-        bx = ax + (dy * pz - dz * py)
-        by = ay + (dz * px - dx * pz)
-        bz = az + (dx * py - dy * px)
-        ldx = e0 * dx + e3 * dy + e6 * dz + w[i, _AC]
-        ldy = e1 * dx + e4 * dy + e7 * dz + w[i, _AC + 1]
-        ldz = e2 * dx + e5 * dy + e8 * dz + w[i, _AC + 2]
-        ax = e0 * bx + e3 * by + e6 * bz + w[i, _AC + 3]
-        ay = e1 * bx + e4 * by + e7 * bz + w[i, _AC + 4]
-        az = e2 * bx + e5 * by + e8 * bz + w[i, _AC + 5]
-        dx = ldx
-        dy = ldy
-        dz = ldz
-        ua = w[i, _AU] * dx + w[i, _AU + 1] * dy + w[i, _AU + 2] * dz
-        ul = w[i, _AU + 3] * ax + w[i, _AU + 4] * ay + w[i, _AU + 5] * az
-        qddi = (w[i, _Au] - (ua + ul)) / w[i, _Ad]
+        b = _add(a, _cross(dw, _get(p.pos, i, 0)))
+        dw = _add(_tmul(e, dw), _get(w, i, _AC))
+        a = _add(_tmul(e, b), _get(w, i, _AC + 3))
+        qddi = (w[i, _Au] - (_dot(_get(w, i, _AU), dw) + _dot(_get(w, i, _AU + 3), a))) / w[i, _Ad]
         out[i] = qddi
-        dz += qddi
+        dw = (dw[0], dw[1], dw[2] + qddi)
 
 
 # --------------------------------------------------------------------------------- #
