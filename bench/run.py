@@ -23,7 +23,8 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 #: Benchmark modules in ``bench/`` with a ``run(report) -> report`` function.
-SUITES = ("bench_loop", "bench_fuzzy", "bench_observers", "bench_control", "bench_diagnosis")
+SUITES = ("bench_dynamics", "bench_loop", "bench_fuzzy", "bench_observers", "bench_control",
+          "bench_diagnosis")
 #: Also selectable with ``--only``: the 1,000-run campaign takes most of an hour here.
 OPTIONAL = ("bench_campaign",)
 
