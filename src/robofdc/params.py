@@ -113,6 +113,30 @@ def check_vector(name: str, value: Any, n: int, *, low: float | None = None,
     return tuple(check_real(name, v, low=low, high=high, low_open=low_open) for v in items)
 
 
+def check_interval(name: str, value: Any, *, low: float | None = None,
+                   high: float | None = None) -> tuple[float, float]:
+    """A ``[min, max]`` pair of finite reals with ``low <= min <= max <= high``.
+
+    ``min == max`` (a zero-width interval) is allowed; the message names the whole pair.
+    """
+    bounds = f"{low:g} <= min <= max" if low is not None else "min <= max"
+    if high is not None:
+        bounds += f" <= {high:g}"
+    expected = f"[min, max] with {bounds}"
+    if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)) \
+            or len(value) != 2:
+        raise bad(name, expected, value)
+    items = list(value)
+    for v in items:
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) \
+                or not math.isfinite(float(v)):
+            raise bad(name, expected + " (finite numbers)", items)
+    lo, hi = float(items[0]), float(items[1])
+    if lo > hi or (low is not None and lo < low) or (high is not None and hi > high):
+        raise bad(name, expected, items)
+    return lo, hi
+
+
 def check_choice(name: str, value: Any, choices: Sequence[str]) -> str:
     """One of ``choices``."""
     if not isinstance(value, str) or value not in choices:

@@ -2,19 +2,42 @@
 
 ``q_ref(t) = offset + amplitude * sin(2*pi*frequency*t + phase)`` per joint, with its
 exact first and second time derivatives.
+
+Two forms:
+
+* :class:`SinusoidTrajectory` -- one reference (the ``[trajectory]`` section), and the
+  *family* around it that runs may draw from: per run and joint an amplitude factor
+  uniform in ``amplitude_scale``, a frequency factor uniform in ``frequency_scale`` and,
+  with ``random_phase``, a phase uniform in ``[0, 360)`` deg. The offsets are shared.
+* :class:`ReferenceBatch` -- one member of that family per run, arrays of shape
+  ``(n_runs, n_joints)``; :meth:`SinusoidTrajectory.draw` makes one. Run ``r`` draws
+  from its own generator, ``SeedSequence(seed, spawn_key=(REFERENCE_STREAM, r))``
+  (the measurement noise of :mod:`robofdc.sim` uses streams 0 and 1 of the same
+  seed), so its reference depends on the seed and its index only, never on how runs
+  are batched.
+
+``docs/diagnosis.md`` ("The reference family") argues the default bounds.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
 from robofdc.errors import bad
-from robofdc.params import check_vector, param, set_field
+from robofdc.params import (check_bool, check_choice, check_interval, check_vector, param,
+                            set_field)
 
 N_JOINTS = 6
+#: How the runs of a command follow the reference (``[trajectory] variation``).
+VARIATIONS: tuple[str, ...] = ("fixed", "per-run")
+#: Spawn-key stream of the per-run reference draws (the noise uses 0 and 1).
+REFERENCE_STREAM = 2
+#: Highest frequency a reference may have, Hz (far above any joint's bandwidth).
+MAX_FREQUENCY_HZ = 50.0
 
 
 class Reference(NamedTuple):
@@ -33,11 +56,14 @@ class Reference(NamedTuple):
 
 @dataclass(frozen=True)
 class SinusoidTrajectory:
-    """Sinusoidal reference on every joint.
+    """Sinusoidal reference on every joint, and the family of per-run references around it.
 
     Defaults move the PUMA 560 around roboticstoolbox's nominal pose ``qn``
     (0, 45, -180, 0, 45, 0) deg with distinct frequencies per joint, so that every
-    joint and every coupling term is excited, well inside the joint limits.
+    joint and every coupling term is excited, well inside the joint limits. The
+    family's default bounds (+-25 % amplitude and frequency, random phase) keep every
+    member inside the PUMA 560's limits and within what the baseline controller
+    tracks (``docs/diagnosis.md``).
     """
 
     amplitude_deg: tuple[float, ...] = param(
@@ -48,17 +74,44 @@ class SinusoidTrajectory:
         (0.0, 0.0, 0.0, 0.0, 0.0, 0.0), "deg", "sinusoid phase per joint")
     offset_deg: tuple[float, ...] = param(
         (0.0, 45.0, -180.0, 0.0, 45.0, 0.0), "deg", "sinusoid centre per joint")
+    variation: str = param("fixed", "-", "fixed: every run follows the reference above | "
+                           "per-run: each run draws its own from the family below "
+                           "(robofdc simulate, control, campaign; robofdc diagnose uses "
+                           "[diagnosis] motion)")
+    amplitude_scale: tuple[float, float] = param(
+        (0.75, 1.25), "-", "[min, max] of the factor on amplitude_deg, drawn uniformly per "
+        "run and joint (the largest must keep offset +- amplitude inside the joint limits)")
+    frequency_scale: tuple[float, float] = param(
+        (0.75, 1.25), "-", "[min, max] of the factor on frequency_hz, drawn uniformly per "
+        "run and joint")
+    random_phase: bool = param(True, "-", "per-run references: phase per run and joint "
+                               "uniform in [0, 360) deg (false: phase_deg)")
 
     def __post_init__(self) -> None:
         set_field(self, "amplitude_deg", check_vector("amplitude_deg", self.amplitude_deg,
                                                       N_JOINTS, low=0.0))
         set_field(self, "frequency_hz", check_vector("frequency_hz", self.frequency_hz,
-                                                     N_JOINTS, low=0.0, high=50.0))
+                                                     N_JOINTS, low=0.0, high=MAX_FREQUENCY_HZ))
         set_field(self, "phase_deg", check_vector("phase_deg", self.phase_deg, N_JOINTS))
         set_field(self, "offset_deg", check_vector("offset_deg", self.offset_deg, N_JOINTS))
+        set_field(self, "variation", check_choice("variation", self.variation, VARIATIONS))
+        set_field(self, "amplitude_scale", check_interval("amplitude_scale",
+                                                          self.amplitude_scale, low=0.0))
+        fs = check_interval("frequency_scale", self.frequency_scale, low=0.0)
+        f_max = max(self.frequency_hz) * fs[1]
+        if f_max > MAX_FREQUENCY_HZ:
+            raise bad("frequency_scale", f"max * frequency_hz <= {MAX_FREQUENCY_HZ:g} Hz",
+                      f"{list(fs)} ({f_max:g} Hz)")
+        set_field(self, "frequency_scale", fs)
+        set_field(self, "random_phase", check_bool("random_phase", self.random_phase))
 
-    def check_limits(self, q_min: np.ndarray, q_max: np.ndarray) -> None:
-        """Raise ConfigError if the reference leaves ``[q_min, q_max]`` (rad, shape (n,))."""
+    def check_limits(self, q_min: np.ndarray, q_max: np.ndarray, *, family: bool = False
+                     ) -> None:
+        """Raise ConfigError if the reference leaves ``[q_min, q_max]`` (rad, shape (n,)).
+
+        With ``family``, every reference the family can draw must stay inside: the
+        check uses the largest scaled amplitude, ``amplitude_deg * amplitude_scale[1]``.
+        """
         off = np.deg2rad(self.offset_deg)
         amp = np.deg2rad(self.amplitude_deg)
         for j in range(N_JOINTS):
@@ -67,6 +120,18 @@ class SinusoidTrajectory:
                           f"offset +- amplitude inside [{np.rad2deg(q_min[j]):.0f}, "
                           f"{np.rad2deg(q_max[j]):.0f}] deg",
                           f"{self.offset_deg[j]:g} +- {self.amplitude_deg[j]:g} deg")
+        if not family:
+            return
+        top = self.amplitude_scale[1]
+        for j in range(N_JOINTS):
+            a = amp[j] * top
+            if off[j] - a < q_min[j] or off[j] + a > q_max[j]:
+                raise bad("trajectory.amplitude_scale",
+                          f"offset_deg +- amplitude_deg * max scale inside "
+                          f"[{np.rad2deg(q_min[j]):.0f}, {np.rad2deg(q_max[j]):.0f}] deg on "
+                          f"joint {j + 1}",
+                          f"{list(self.amplitude_scale)}: {self.offset_deg[j]:g} +- "
+                          f"{self.amplitude_deg[j]:g} * {top:g} deg")
 
     def evaluate(self, t: np.ndarray) -> Reference:
         """Reference at times ``t``.
@@ -88,3 +153,162 @@ class SinusoidTrajectory:
         s, c = np.sin(arg), np.cos(arg)
         q = np.deg2rad(self.offset_deg) + amp * s
         return Reference(q, amp * w * c, -amp * w * w * s)
+
+    def draw(self, seed: int, runs: int | Sequence[int] | np.ndarray) -> ReferenceBatch:
+        """One reference of the family per run.
+
+        Run ``r`` draws, from ``SeedSequence(seed, spawn_key=(REFERENCE_STREAM, r))``
+        and in this order, 6 amplitude factors, 6 frequency factors and 6 phases
+        (used only with ``random_phase``), each uniform in its range.
+
+        Parameters
+        ----------
+        seed : int
+        runs : int or sequence of int
+            Number of runs (indices ``0 .. runs - 1``), or the indices of the runs.
+
+        Returns
+        -------
+        ReferenceBatch
+        """
+        index = np.arange(runs) if np.ndim(runs) == 0 else np.asarray(runs, dtype=np.int64)
+        shape = (index.shape[0], N_JOINTS)
+        amp, freq, phase = np.empty(shape), np.empty(shape), np.empty(shape)
+        for k, r in enumerate(index):
+            rng = np.random.default_rng(np.random.SeedSequence(
+                seed, spawn_key=(REFERENCE_STREAM, int(r))))
+            amp[k] = rng.uniform(*self.amplitude_scale, N_JOINTS)
+            freq[k] = rng.uniform(*self.frequency_scale, N_JOINTS)
+            phase[k] = rng.uniform(0.0, 2.0 * np.pi, N_JOINTS)
+        if not self.random_phase:
+            phase[:] = np.deg2rad(self.phase_deg)
+        return ReferenceBatch(self, amp, freq, phase)
+
+    def for_runs(self, seed: int, runs: int | Sequence[int] | np.ndarray
+                 ) -> SinusoidTrajectory | ReferenceBatch:
+        """The references of ``runs`` as ``variation`` says: this trajectory (``fixed``)
+        or :meth:`draw` (``per-run``); either is accepted by :func:`robofdc.sim.simulate`."""
+        return self if self.variation == "fixed" else self.draw(seed, runs)
+
+
+@dataclass(frozen=True, eq=False)
+class ReferenceBatch:
+    """One sinusoidal reference per run, members of the family of ``base``.
+
+    Run ``r``, joint ``j`` follows ``offset_j + A_j a_rj sin(2 pi f_j s_rj t + phi_rj)``
+    with ``A``, ``f``, ``offset`` from ``base`` (``amplitude_deg``, ``frequency_hz``,
+    ``offset_deg``).
+
+    Attributes
+    ----------
+    base : SinusoidTrajectory
+    amplitude_scale : ndarray of shape (n_runs, n_joints)
+        Factor ``a`` on the base amplitude (dimensionless, >= 0).
+    frequency_scale : ndarray of shape (n_runs, n_joints)
+        Factor ``s`` on the base frequency (dimensionless, >= 0).
+    phase : ndarray of shape (n_runs, n_joints)
+        Phase ``phi``, rad.
+
+    The arrays are read-only copies.
+    """
+
+    base: SinusoidTrajectory
+    amplitude_scale: np.ndarray
+    frequency_scale: np.ndarray
+    phase: np.ndarray
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.base, SinusoidTrajectory):
+            raise bad("base", "a SinusoidTrajectory", type(self.base).__name__)
+        shape = None
+        for name in ("amplitude_scale", "frequency_scale", "phase"):
+            a = np.array(getattr(self, name), dtype=float)
+            if a.ndim != 2 or a.shape[1] != N_JOINTS or (shape is not None and a.shape != shape):
+                raise bad(name, f"an array of shape (n_runs, {N_JOINTS}) like the others",
+                          a.shape)
+            if not np.all(np.isfinite(a)):
+                raise bad(name, "finite numbers", a[~np.isfinite(a)][0])
+            if name != "phase" and np.any(a < 0):
+                raise bad(name, "numbers >= 0", float(a.min()))
+            shape = a.shape
+            a.setflags(write=False)
+            set_field(self, name, a)
+
+    @classmethod
+    def fixed(cls, base: SinusoidTrajectory, n_runs: int) -> ReferenceBatch:
+        """``n_runs`` runs that all follow ``base`` itself (factors 1, ``phase_deg``)."""
+        ones = np.ones((n_runs, N_JOINTS))
+        return cls(base, ones, ones, np.broadcast_to(np.deg2rad(base.phase_deg),
+                                                     (n_runs, N_JOINTS)))
+
+    @staticmethod
+    def concatenate(batches: Sequence[ReferenceBatch]) -> ReferenceBatch:
+        """The runs of ``batches``, in order (all of the same base)."""
+        base = batches[0].base
+        if any(b.base != base for b in batches):
+            raise bad("batches", "reference batches of one base trajectory", len(batches))
+        return ReferenceBatch(base, *(np.concatenate([getattr(b, f) for b in batches])
+                                      for f in ("amplitude_scale", "frequency_scale", "phase")))
+
+    @property
+    def n_runs(self) -> int:
+        return self.amplitude_scale.shape[0]
+
+    @property
+    def amplitude(self) -> np.ndarray:
+        """Amplitude, rad, shape (n_runs, n_joints)."""
+        return np.deg2rad(self.base.amplitude_deg) * self.amplitude_scale
+
+    @property
+    def frequency_hz(self) -> np.ndarray:
+        """Frequency, Hz, shape (n_runs, n_joints)."""
+        return np.asarray(self.base.frequency_hz) * self.frequency_scale
+
+    def subset(self, index: slice | Sequence[int] | np.ndarray) -> ReferenceBatch:
+        """The runs ``index`` (a slice or integer indices), in that order."""
+        if not isinstance(index, slice):
+            index = np.asarray(index, dtype=np.int64).reshape(-1)
+        return ReferenceBatch(self.base, self.amplitude_scale[index],
+                              self.frequency_scale[index], self.phase[index])
+
+    def evaluate(self, t: np.ndarray) -> Reference:
+        """Every run's reference at times ``t``.
+
+        Parameters
+        ----------
+        t : ndarray of shape (...)
+            Time, s (the same for every run).
+
+        Returns
+        -------
+        Reference
+            Arrays of shape ``(n_runs,) + t.shape + (n_joints,)``: for ticks ``t`` of
+            shape (n_steps,), the time-series layout (n_runs, n_steps, n_joints).
+            With factors 1 and the base phase, equal bit for bit to
+            :meth:`SinusoidTrajectory.evaluate` of the base.
+        """
+        t = np.asarray(t, dtype=float)
+        per_run = (slice(None),) + (None,) * t.ndim + (slice(None),)
+        amp = (np.deg2rad(self.base.amplitude_deg) * self.amplitude_scale)[per_run]
+        w = (2.0 * np.pi * np.asarray(self.base.frequency_hz) * self.frequency_scale)[per_run]
+        arg = w * t[None, ..., None] + self.phase[per_run]
+        s, c = np.sin(arg), np.cos(arg)
+        q = np.deg2rad(self.base.offset_deg) + amp * s
+        return Reference(q, amp * w * c, -amp * w * w * s)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Each run's parameters by column name, arrays of shape (n_runs,):
+        ``ref_amplitude_scale1..6``, ``ref_frequency_scale1..6`` (dimensionless),
+        ``ref_phase_deg1..6`` (deg)."""
+        out: dict[str, np.ndarray] = {}
+        for key, arr in (("ref_amplitude_scale", self.amplitude_scale),
+                         ("ref_frequency_scale", self.frequency_scale),
+                         ("ref_phase_deg", np.rad2deg(self.phase))):
+            for j in range(N_JOINTS):
+                out[f"{key}{j + 1}"] = arr[:, j]
+        return out
+
+
+#: Units of the per-run reference columns of :meth:`ReferenceBatch.columns`, by prefix.
+REFERENCE_UNITS: dict[str, str] = {"ref_amplitude_scale": "-", "ref_frequency_scale": "-",
+                                   "ref_phase_deg": "deg"}
