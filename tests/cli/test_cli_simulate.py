@@ -57,6 +57,59 @@ def test_bad_input_one_line_exit_2_nothing_written(tmp_path, capsys, args, fragm
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("text, fragment", [
+    ('variation = "per-run"\namplitude_scale = [0.75, 3.0]\n',
+     "trajectory.amplitude_scale: expected offset_deg +- amplitude_deg * max scale inside "
+     "[-225, 45] deg on joint 3, got '[0.75, 3.0]: -180 +- 20 * 3 deg'"),
+    ("amplitude_scale = [-0.25, 1.25]\n",
+     "trajectory.amplitude_scale: expected [min, max] with 0 <= min <= max, got [-0.25, 1.25]"),
+    ("frequency_scale = [1.25, 0.75]\n",
+     "trajectory.frequency_scale: expected [min, max] with 0 <= min <= max, got [1.25, 0.75]"),
+    ("amplitude_scale = [nan, 1.25]\n",
+     "trajectory.amplitude_scale: expected a finite number, got nan"),
+    ('variation = "each"\n', "trajectory.variation"),
+])
+def test_bad_reference_family_one_line_exit_2_nothing_written(tmp_path, capsys, text, fragment):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[trajectory]\n" + text)
+    out = tmp_path / "o.parquet"
+    assert main(["simulate", "--config", str(cfg), "--duration", "0.2", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and fragment in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.toml"]
+
+
+def _ref_params(table, n_steps):
+    cols = table.to_pydict()
+    return {k: np.asarray(v)[::n_steps] for k, v in cols.items() if k.startswith("ref_")}
+
+
+def test_per_run_references_written_with_the_runs(tmp_path):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('[trajectory]\nvariation = "per-run"\n')
+    a, b, fixed = tmp_path / "a.parquet", tmp_path / "b.parquet", tmp_path / "f.parquet"
+    for p in (a, b):
+        assert main(["simulate", "--config", str(cfg), "--duration", "0.2", "--runs", "3",
+                     "--seed", "4", "--out", str(p)]) == 0
+    assert main(["simulate", "--duration", "0.2", "--runs", "3", "--seed", "4",
+                 "--out", str(fixed)]) == 0
+    ta, tb, tf = (pq.read_table(p) for p in (a, b, fixed))
+    pa_, pf = _ref_params(ta, 200), _ref_params(tf, 200)
+    assert len(pa_) == 18 and ta.schema.field("ref_phase_deg1").type == "float"
+    assert len(set(pa_["ref_phase_deg1"])) == 3                   # one reference per run
+    assert all(np.all(pf[k] == 1.0) for k in pf if "scale" in k)  # fixed: the base itself
+    assert all(np.all(pf[k] == 0.0) for k in pf if "phase" in k)
+    for k, v in ta.to_pydict().items():                           # same seed, same runs
+        np.testing.assert_array_equal(np.asarray(v), np.asarray(tb.column(k).to_pylist()))
+    # each run follows the reference its parameters describe
+    from robofdc.trajectory import SinusoidTrajectory
+    refs = SinusoidTrajectory(variation="per-run").draw(4, 3)
+    q_ref = np.asarray(ta.column("q_ref3").to_pylist()).reshape(3, 200)
+    np.testing.assert_array_equal(q_ref, refs.evaluate(np.arange(200) * 1e-3).q[:, :, 2])
+    np.testing.assert_array_equal(pa_["ref_frequency_scale2"],
+                                  refs.frequency_scale[:, 1].astype(np.float32))
+
+
 def test_unknown_config_key_from_subprocess(tmp_path):
     cfg = tmp_path / "c.toml"
     cfg.write_text("[fault]\nbogus = 1\n")

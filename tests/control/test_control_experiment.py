@@ -80,3 +80,25 @@ def test_observer_network_trained_per_controller_on_other_noise(result, tmp_path
     assert "trained on fault-free runs of this controller (seed 1001" in per["VSC"]
     assert per["BVSC"] == "ANHVSO (no torque network)"
     assert all(m["finite"] for m in res["metrics"]["VSC"].values())
+
+
+def test_per_run_references_shared_by_each_fault_and_its_normal_run(result):
+    # default: every condition on the base reference
+    meta = result[0]["meta"]["reference"]
+    assert meta["variation"] == "fixed"
+    assert meta["per_condition"]["sensor"]["amplitude_scale"] == [1.0] * 6
+    s = Scenario()
+    s = dataclasses.replace(s, fault=dataclasses.replace(s.fault, onset_s=0.4),
+                            trajectory=dataclasses.replace(s.trajectory, variation="per-run"))
+    res = run_control_experiment(s, controllers=["BVSC"], duration=0.6, seed=3,
+                                 transient_s=0.3, keep_runs=True)
+    faulty, normal = res["runs"]["BVSC"]
+    np.testing.assert_array_equal(faulty.q_ref, normal.q_ref)    # the pair shares it
+    assert not np.array_equal(faulty.q_ref[1], faulty.q_ref[2])  # conditions differ
+    ref = s.trajectory.draw(3, 4)
+    np.testing.assert_array_equal(faulty.references.phase, ref.phase)
+    per = res["meta"]["reference"]["per_condition"]
+    assert res["meta"]["reference"]["variation"] == "per-run"
+    np.testing.assert_allclose(per["actuator"]["phase_deg"], np.rad2deg(ref.phase[1]))
+    # the fault's effect is what remains: the normal condition's difference is zero
+    assert max(res["metrics"]["BVSC"]["normal"]["max_position_difference_rad"]) == 0.0

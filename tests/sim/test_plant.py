@@ -10,7 +10,7 @@ from robofdc.robots import puma560
 from robofdc.scenario import Scenario
 from robofdc.sim import simulate
 from robofdc.sim.plant import NoiseStream, plant_scratch, plant_step_batch
-from robofdc.trajectory import SinusoidTrajectory
+from robofdc.trajectory import ReferenceBatch, SinusoidTrajectory
 
 
 @pytest.fixture(scope="module")
@@ -105,7 +105,7 @@ def test_closed_loop_tracks_and_faults_act(plant):
     res = _run(plant, [FaultSpec("none"), FaultSpec("actuator", joint=1, actuator_Nm=5.0, onset_s=0.2),
                        FaultSpec("sensor", joint=2, sensor_deg=0.5, onset_s=0.2)],
                n_steps=800, tq_std=0.0)
-    err = np.abs(res.q[0] - res.q_ref)
+    err = np.abs(res.q[0] - res.q_ref[0])
     assert err.max() < np.deg2rad(1.0)  # baseline PID tracks within a degree despite friction
     # Sensor fault: measurement minus truth is the offset plus noise after the onset.
     off = res.y[2, 400:, 1] - res.q[2, 400:, 1]
@@ -148,3 +148,50 @@ def test_threaded_batch_equals_single_thread(plant):
         np.testing.assert_array_equal(a, b)
     for a, b in zip(one.observers["HVSO"], two.observers["HVSO"]):
         np.testing.assert_array_equal(a, b)
+
+
+# --- per-run references -------------------------------------------------------------------
+
+def _run_refs(plant, refs, specs, threads=None, seed=3, n_steps=300):
+    s = Scenario()
+    nominal = s.model.apply(plant)
+    return simulate(plant, ComputedTorquePID(nominal), refs, FaultBatch.from_specs(specs),
+                    dt=1e-3, n_steps=n_steps, seed=seed, position_std=s.noise.position_std,
+                    torque_std=s.noise.torque_std, threads=threads)
+
+
+def test_per_run_references_are_followed_and_batch_independent(plant):
+    family = SinusoidTrajectory(variation="per-run")
+    specs = [FaultSpec(["none", "actuator", "sensor"][i % 3], joint=1 + i % 6, onset_s=0.1)
+             for i in range(20)]
+    refs = family.draw(4, len(specs))
+    one = _run_refs(plant, refs, specs, threads=1)
+    t = np.arange(300) * 1e-3
+    np.testing.assert_array_equal(one.q_ref, refs.evaluate(t).q)
+    assert one.q_ref.shape == (20, 300, 6)
+    np.testing.assert_array_equal(one.q[:, 0], refs.evaluate(0.0).q)  # start on the reference
+    assert np.abs(one.q[0] - one.q_ref[0]).max() < np.deg2rad(1.0)
+    assert np.abs(one.q[0] - one.q_ref[1]).max() > np.deg2rad(1.0)  # references differ
+    # worker threads (each gets its runs' references) change nothing, bit for bit
+    two = _run_refs(plant, refs, specs, threads=2)
+    for a, b in zip(one[:9], two[:9]):
+        np.testing.assert_array_equal(a, b)
+    for f in ("amplitude_scale", "frequency_scale", "phase"):
+        np.testing.assert_array_equal(getattr(two.references, f), getattr(refs, f))
+    # run r depends on its own reference and noise stream only, not on the batch
+    head = _run_refs(plant, refs.subset(slice(0, 2)), specs[:2], threads=1)
+    for a, b in zip(head[1:9], one.select(slice(0, 2))[1:9]):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_base_reference_batch_equals_the_shared_reference(plant):
+    traj = SinusoidTrajectory()
+    specs = [FaultSpec("none"), FaultSpec("actuator", joint=2, onset_s=0.1)] * 9
+    shared = _run_refs(plant, traj, specs)
+    batch = _run_refs(plant, ReferenceBatch.fixed(traj, len(specs)), specs)
+    assert shared.q_ref.shape == batch.q_ref.shape == (18, 300, 6)
+    for a, b in zip(shared[:9], batch[:9]):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(shared.references.amplitude_scale, np.ones((18, 6)))
+    with pytest.raises(ValueError, match="trajectory"):
+        _run_refs(plant, traj.draw(0, 3), specs)

@@ -30,8 +30,10 @@ def run(args: argparse.Namespace) -> int:
     finally:
         close()
     n_runs, n_steps, _ = res.q.shape
+    refs = ("each on its own reference" if scenario.trajectory.variation == "per-run"
+            else "on the [trajectory] reference")
     print(f"simulated {n_runs} run(s) x {n_steps} ticks "
-          f"({scenario.fault.kind} fault) at {scenario.simulation.rate_hz:g} Hz")
+          f"({scenario.fault.kind} fault) at {scenario.simulation.rate_hz:g} Hz, {refs}")
     for label, path in (("data", args.out), ("figure", args.plot)):
         if path is not None:
             print(f"{label}: {path}")

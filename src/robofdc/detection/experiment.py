@@ -32,6 +32,9 @@ def detection_experiment(scenario, settings, *, seed: int, network=None, observe
     magnitudes (positive sign) and an onset drawn uniformly in the diagnosis range
     ``[onset_min_s, onset_max_s]``, plus ``normal_runs`` fault-free test runs. All runs
     use the baseline controller of the diagnosis data set; the observer runs offline.
+    They follow the scenario's reference, or with ``[trajectory] variation = "per-run"``
+    each its own draw (:func:`robofdc.sim.simulate_scenario`); the calibration's
+    per-window reference energies are then means over motions, not over noise alone.
 
     Parameters
     ----------
@@ -76,6 +79,8 @@ def detection_experiment(scenario, settings, *, seed: int, network=None, observe
     settle = int(round(settle_s * sim.rate_hz))
     joints = tuple(fault_joints or settings.fault_joints)
     plant, nominal = build_models(scenario)
+    traj = scenario.trajectory
+    traj.check_limits(plant.q_min, plant.q_max, family=traj.variation == "per-run")
     controller = baseline_controller(scenario, nominal)
     obs = observer_bank(nominal, network, observer_gains)["ANHVSO"]
     f0 = scenario.fault

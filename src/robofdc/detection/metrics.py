@@ -9,10 +9,12 @@ energies of paper Eq. 23 (:func:`robofdc.features.energy_at`):
   ``ref_c(w)``, the mean of that channel's energy in the same window ``w`` (same start
   tick) over fault-free calibration runs (:func:`calibrate`, at least two), so that every channel
   reads about 1 in normal operation whatever its unit and joint. The reference is
-  indexed by time because every run follows the same reference trajectory: the
-  residual the model mismatch causes (unmodelled friction, 5 % mass error) is
-  largely the same function of time in every run and would otherwise dominate the
-  statistic of the observers without a network.
+  indexed by time because, unless ``[trajectory] variation = "per-run"``, every run
+  follows the same reference trajectory: the residual the model mismatch causes
+  (unmodelled friction, 5 % mass error) is then largely the same function of time in
+  every run and would otherwise dominate the statistic of the observers without a
+  network. With per-run references the reference is a mean over the calibration
+  runs' motions.
 * **statistic.** ``d = max_c E_c(w) / ref_c(w)`` per window (dimensionless).
 * **threshold.** ``h`` = the ``quantile`` (a parameter, e.g. 0.999) of ``d`` over the
   calibration windows, each calibration run scored leave-one-out against the mean of

@@ -3,9 +3,10 @@
 Each controller runs the four conditions -- normal, actuator, sensor and
 actuator-sensor fault (paper magnitudes by default, Eq. 59-61) -- as **one batch**
 with the same reference, seed and noise, with the ANHVSO in the loop as the feedback
-observer. Metrics per controller, condition and joint (all on the **true** joint
-position, so that a sensor fault is judged by where the arm is, not by what the
-sensor says):
+observer. (With ``[trajectory] variation = "per-run"`` condition ``i`` follows its own
+reference, drawn from the seed; its normal counterpart below follows the same one.)
+Metrics per controller, condition and joint (all on the **true** joint position, so
+that a sensor fault is judged by where the arm is, not by what the sensor says):
 
 ``rms_tracking_error_rad``
     RMS of ``q - q_ref`` over the evaluation window ``[transient_s, end]``.
@@ -45,6 +46,7 @@ from robofdc.plotstyle import CONTROLLER_COLORS
 from robofdc.provenance import provenance
 from robofdc.scenario import Scenario, build_models
 from robofdc.sim import simulate
+from robofdc.trajectory import ReferenceBatch
 
 #: Configuration sections this experiment adds (``[control]``).
 CONFIG_SECTIONS = {"control": ControlSettings}
@@ -160,15 +162,18 @@ def run_control_experiment(scenario: Scenario, settings: ControlSettings | None 
         raise bad("fault.onset_s", f"a time in [transient {transient_s:g} s, duration - 0.1 s = "
                   f"{sim.duration_s - 0.1:g} s]", onset)
     plant, nominal = build_models(scenario)
-    scenario.trajectory.check_limits(plant.q_min, plant.q_max)
+    traj = scenario.trajectory
+    traj.check_limits(plant.q_min, plant.q_max, family=traj.variation == "per-run")
     conditions = ("normal",) + tuple(faults)
     specs = [dataclasses.replace(scenario.fault, kind="none" if c == "normal" else c)
              for c in conditions]
     batch = FaultBatch.from_specs(specs, plant.n_joints)
     # the simulator gives run r of a batch its own noise stream (spawn key r); the
     # normal reference of faulty run r is therefore run r of an all-normal batch, so that
-    # faulty and normal runs differ by the fault alone (their noise is identical)
+    # faulty and normal runs differ by the fault alone (their noise is identical, and so
+    # is their reference: both batches get the same references, run r's drawn for r)
     normal_batch = FaultBatch.from_specs([specs[0]] * len(specs), plant.n_joints)
+    references = traj.for_runs(sim.seed, len(specs))
     plain = observer_bank(nominal, None, observer_gains)["ANHVSO"]
     given = observer_bank(nominal, network, observer_gains)["ANHVSO"]
     dt, n_steps = sim.dt, sim.n_steps
@@ -194,11 +199,10 @@ def run_control_experiment(scenario: Scenario, settings: ControlSettings | None 
         ctl = make_controller(name, nominal, settings, network=observer.network)
         done = (parts - 2) * n_steps
         cb = (lambda k, _n=name, _d=done: progress(_n, (_d + k) // parts)) if progress is not None else None
-        res = simulate(plant, ctl, scenario.trajectory, batch, progress=cb, seed=sim.seed, **kw)
+        res = simulate(plant, ctl, references, batch, progress=cb, seed=sim.seed, **kw)
         done += n_steps
         cb = (lambda k, _n=name, _d=done: progress(_n, (_d + k) // parts)) if progress is not None else None
-        ref = simulate(plant, ctl, scenario.trajectory, normal_batch, progress=cb, seed=sim.seed,
-                       **kw)
+        ref = simulate(plant, ctl, references, normal_batch, progress=cb, seed=sim.seed, **kw)
         metrics[name] = _metrics(res, ref, conditions, dt, transient_s, onset,
                                  chatter_cutoff_hz, scenario.fault.joint)
         runs[name] = (res, ref)
@@ -213,13 +217,27 @@ def run_control_experiment(scenario: Scenario, settings: ControlSettings | None 
                     f"(seed {train_seed}, {settings.network_train_runs} runs)" if n in networks
                     else "ANHVSO" + ("" if network is not None else " (no torque network)"))
                 for n in controllers},
-            "actuator_Nm": scenario.fault.actuator_Nm, "sensor_deg": scenario.fault.sensor_deg}
+            "actuator_Nm": scenario.fault.actuator_Nm, "sensor_deg": scenario.fault.sensor_deg,
+            "reference": reference_record(traj, references, conditions)}
     out = {"metrics": metrics, "meta": meta}
     if out_dir is not None:
         write_outputs(out, runs, Path(out_dir))
     if keep_runs:
         out["runs"] = runs
     return out
+
+
+def reference_record(traj, references, conditions: Sequence[str]) -> dict:
+    """``control_run.json``'s ``reference``: the variation and, per condition, the
+    reference's parameters (factors on ``[trajectory]`` amplitude and frequency, phase
+    in deg; every condition's normal counterpart follows the same)."""
+    batch = references if isinstance(references, ReferenceBatch) else \
+        ReferenceBatch.fixed(traj, len(conditions))
+    return {"variation": traj.variation,
+            "per_condition": {c: {"amplitude_scale": batch.amplitude_scale[i].tolist(),
+                                  "frequency_scale": batch.frequency_scale[i].tolist(),
+                                  "phase_deg": np.rad2deg(batch.phase[i]).tolist()}
+                              for i, c in enumerate(conditions)}}
 
 
 def reads_observer(name: str, settings: ControlSettings) -> bool:
@@ -244,7 +262,8 @@ def train_network_for(name: str, plant, nominal, settings: ControlSettings, scen
     fault-free runs of the same controller with fault compensation and observer velocity
     off (the ANHVSO without network in the loop), with the noise of ``seed`` (distinct
     from the test seed), trained with :func:`~robofdc.observers.train_torque_network`
-    (``stride = 8``, ``max_iter = 200``: a few seconds).
+    (``stride = 8``, ``max_iter = 200``: a few seconds). With ``[trajectory] variation
+    = "per-run"`` the training runs draw their own references from ``seed``.
     """
     from robofdc.observers import train_torque_network
     st = dataclasses.replace(settings, compensate_fault=False, vsc_compensate_fault=False,
@@ -252,7 +271,8 @@ def train_network_for(name: str, plant, nominal, settings: ControlSettings, scen
     ctl = make_controller(name, nominal, st)
     spec = dataclasses.replace(scenario.fault, kind="none")
     batch = FaultBatch.from_specs([spec] * settings.network_train_runs, plant.n_joints)
-    res = simulate(plant, ctl, scenario.trajectory, batch, dt=dt, n_steps=n_steps, seed=seed,
+    refs = scenario.trajectory.for_runs(seed, settings.network_train_runs)
+    res = simulate(plant, ctl, refs, batch, dt=dt, n_steps=n_steps, seed=seed,
                    position_std=scenario.noise.position_std, torque_std=scenario.noise.torque_std,
                    observers={"ANHVSO": plain_observer}, feedback="ANHVSO", progress=progress)
     return train_torque_network(nominal, res.y, res.tau_meas, dt, stride=8, max_iter=200)
@@ -262,7 +282,7 @@ def _metrics(res, ref, conditions, dt, transient_s, onset, cutoff, fault_joints)
     t = res.t
     win = t >= transient_s
     dwin = t >= max(onset, transient_s)
-    err = res.q - res.q_ref[None]
+    err = res.q - res.q_ref
     out = {}
     for i, cond in enumerate(conditions):
         diff = np.abs(res.q[i, dwin] - ref.q[i, dwin])
@@ -329,12 +349,12 @@ def plot_tracking(runs: dict, shown: Sequence[str], meta: dict, path: Path) -> N
         i = meta["conditions"].index(cond)
         ax_q, ax_e = axes[row]
         first = runs[shown[0]][0]
-        ax_q.plot(first.t, np.rad2deg(first.q_ref[:, j]), color="k", lw=1.0, ls=":",
+        ax_q.plot(first.t, np.rad2deg(first.q_ref[i, :, j]), color="k", lw=1.0, ls=":",
                   label="reference")
         for name in shown:
             r, colour = runs[name][0], CONTROLLER_COLORS[name]
             ax_q.plot(r.t, np.rad2deg(r.q[i, :, j]), color=colour, lw=1.0, label=name)
-            ax_e.plot(r.t, 1e3 * (r.q[i, :, j] - r.q_ref[:, j]), color=colour, lw=0.8,
+            ax_e.plot(r.t, 1e3 * (r.q[i, :, j] - r.q_ref[i, :, j]), color=colour, lw=0.8,
                       label=name)
         for ax in (ax_q, ax_e):
             ax.axvline(meta["onset_s"], color="r", lw=0.8, ls="--")

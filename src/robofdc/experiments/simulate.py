@@ -16,16 +16,20 @@ from robofdc.faults import CLASSES, FaultSpec
 from robofdc.io import atomic_outputs, write_table
 from robofdc.scenario import Scenario, build_models
 from robofdc.sim import SimResult, simulate_scenario
+from robofdc.trajectory import REFERENCE_UNITS
 
 
 def run_scenario(scenario: Scenario, fault: FaultSpec | None = None, runs: int | None = None,
                  progress=None) -> SimResult:
     """Simulate ``runs`` runs (default: the scenario's) of the scenario's fault (or ``fault``).
 
-    The runs share the fault and differ in their measurement noise.
+    The runs share the fault and differ in their measurement noise and, with
+    ``[trajectory] variation = "per-run"``, in their reference (run ``r``'s drawn from
+    ``[simulation] seed``: run ``r`` of any call with the same seed follows the same).
     """
     plant, nominal = build_models(scenario)
-    scenario.trajectory.check_limits(plant.q_min, plant.q_max)
+    traj = scenario.trajectory
+    traj.check_limits(plant.q_min, plant.q_max, family=traj.variation == "per-run")
     sim = scenario.simulation
     n_runs = sim.runs if runs is None else runs
     spec = scenario.fault if fault is None else fault
@@ -34,7 +38,9 @@ def run_scenario(scenario: Scenario, fault: FaultSpec | None = None, runs: int |
 
 
 def result_columns(res: SimResult) -> dict[str, np.ndarray]:
-    """Long-format columns: one row per (run, tick); joint channels suffixed 1..n."""
+    """Long-format columns: one row per (run, tick); joint channels suffixed 1..n; the
+    run's reference parameters ``ref_amplitude_scale1..6``, ``ref_frequency_scale1..6``,
+    ``ref_phase_deg1..6`` (float32, :meth:`robofdc.trajectory.ReferenceBatch.columns`)."""
     n_runs, n_steps, n = res.q.shape
     cols: dict[str, np.ndarray] = {
         "run": np.repeat(np.arange(n_runs, dtype=np.int32), n_steps),
@@ -48,7 +54,10 @@ def result_columns(res: SimResult) -> dict[str, np.ndarray]:
         for j in range(n):
             cols[f"{key}{j + 1}"] = arr[:, :, j].reshape(-1)
     for j in range(n):
-        cols[f"q_ref{j + 1}"] = np.tile(res.q_ref[:, j], n_runs)
+        cols[f"q_ref{j + 1}"] = res.q_ref[:, :, j].reshape(-1)
+    if res.references is not None:
+        for name, per_run in res.references.columns().items():
+            cols[name] = np.repeat(per_run.astype(np.float32), n_steps)
     return cols
 
 
@@ -56,7 +65,8 @@ def scenario_metadata(scenario: Scenario) -> dict[str, str]:
     sections = {name: getattr(scenario, name) for name in SCENARIO_SECTIONS}
     return {"robofdc.version": __version__, "robofdc.config": to_toml(sections),
             "robofdc.units": json.dumps({"t": "s", "q": "rad", "qd": "rad/s", "y": "rad",
-                                         "tau": "N*m", "tau_meas": "N*m", "q_ref": "rad"})}
+                                         "tau": "N*m", "tau_meas": "N*m", "q_ref": "rad",
+                                         **REFERENCE_UNITS})}
 
 
 def plot_normal_vs_faulty(normal: SimResult, faulty: SimResult, path: str | Path,
@@ -113,7 +123,8 @@ def normal_vs_faulty(scenario: Scenario, path: str | Path,
     n = scenario.simulation.n_steps
     tick = progress or (lambda k: None)
     # two runs each: robofdc.sim.simulate refuses a batch of one (read-only broadcast
-    # state); run 0 of both batches has the same noise, so they differ by the fault only
+    # state); run 0 of both batches has the same noise (and reference), so they differ by
+    # the fault only
     normal = run_scenario(scenario, fault=dataclasses.replace(f, kind="none"), runs=2,
                           progress=tick)
     faulty = run_scenario(scenario, fault=f, runs=2, progress=lambda k: tick(n + k))

@@ -9,14 +9,17 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
+from robofdc.errors import bad
 from robofdc.faults import FaultBatch
 from robofdc.robots import RobotModel
 from robofdc.sim.interfaces import Controller, Observer, ObserverOutput
 from robofdc.sim.plant import NoiseStream, measure_batch, plant_scratch, plant_step_batch
+from robofdc.trajectory import Reference, ReferenceBatch, SinusoidTrajectory
 
 #: Fewest runs worth a worker thread of their own in :func:`simulate`.
 _MIN_RUNS_PER_THREAD = 8
-from robofdc.trajectory import Reference, SinusoidTrajectory
+#: Fields of a SimResult with one entry per run (leading axis n_runs).
+_PER_RUN_FIELDS = ("q", "qd", "y", "tau", "tau_meas", "q_ref", "fault_class", "fault_joint")
 
 
 class SimResult(NamedTuple):
@@ -34,12 +37,17 @@ class SimResult(NamedTuple):
         Commanded torque, N*m (the plant also receives the actuator fault).
     tau_meas : ndarray of shape (n_runs, n_steps, n_joints)
         Torque as the observers read it (commanded + measurement noise), N*m.
-    q_ref : ndarray of shape (n_steps, n_joints)
-        Reference position, rad.
+    q_ref : ndarray of shape (n_runs, n_steps, n_joints)
+        Reference position of each run, rad (whatever reference was given; when every
+        run follows one :class:`~robofdc.trajectory.SinusoidTrajectory`, a read-only
+        broadcast view of the one series).
     fault_class, fault_joint : ndarray of shape (n_runs, n_steps), int8
         Labels (see :mod:`robofdc.faults`).
     observers : dict of str -> ObserverOutput
         Each observer's outputs, arrays of shape (n_runs, n_steps, n_joints).
+    references : ReferenceBatch
+        The reference each run followed (its parameters; for one shared trajectory
+        :meth:`ReferenceBatch.fixed <robofdc.trajectory.ReferenceBatch.fixed>`).
     """
 
     t: np.ndarray
@@ -52,21 +60,32 @@ class SimResult(NamedTuple):
     fault_class: np.ndarray
     fault_joint: np.ndarray
     observers: dict
+    references: ReferenceBatch | None = None
+
+    def select(self, index: slice | np.ndarray) -> SimResult:
+        """The runs ``index`` (a slice or integer indices) of every per-run field."""
+        if not isinstance(index, slice):
+            index = np.asarray(index, dtype=np.int64).reshape(-1)
+        return self._replace(
+            **{f: getattr(self, f)[index] for f in _PER_RUN_FIELDS},
+            observers={name: ObserverOutput(*(a[index] for a in out))
+                       for name, out in self.observers.items()},
+            references=None if self.references is None else self.references.subset(index))
 
 
-def simulate(plant: RobotModel, controller: Controller, trajectory: SinusoidTrajectory,
-             faults: FaultBatch, *, dt: float, n_steps: int, seed: int,
-             position_std: np.ndarray, torque_std: np.ndarray,
+def simulate(plant: RobotModel, controller: Controller,
+             trajectory: SinusoidTrajectory | ReferenceBatch, faults: FaultBatch, *,
+             dt: float, n_steps: int, seed: int, position_std: np.ndarray, torque_std: np.ndarray,
              observers: Mapping[str, Observer] | None = None, feedback: str | None = None,
              substeps: int = 1, record: bool = True,
              progress: Callable[[int], None] | None = None,
              threads: int | None = None) -> SimResult:
     """Simulate a batch of closed-loop runs.
 
-    Every run starts on the reference (``q = q_ref(0)``, ``qd = qd_ref(0)``); run ``r``
-    gets fault row ``r`` of ``faults`` and noise from its own generator (see
-    :class:`~robofdc.sim.plant.NoiseStream`), so the result does not depend on how
-    runs are batched.
+    Every run starts on its reference (``q = q_ref(0)``, ``qd = qd_ref(0)``); run ``r``
+    gets fault row ``r`` of ``faults``, reference ``r`` of a ``ReferenceBatch`` and
+    noise from its own generator (see :class:`~robofdc.sim.plant.NoiseStream`), so the
+    result does not depend on how runs are batched or split over threads.
 
     Parameters
     ----------
@@ -74,8 +93,9 @@ def simulate(plant: RobotModel, controller: Controller, trajectory: SinusoidTraj
         The simulated robot (the *true* model).
     controller : Controller
         Uses its own (nominal) model.
-    trajectory : SinusoidTrajectory
-        Reference, common to every run.
+    trajectory : SinusoidTrajectory or ReferenceBatch
+        Reference: one common to every run, or one per run (``n_runs`` of them; the
+        controller receives references of shape (n_runs, n_joints)).
     faults : FaultBatch
         One row per run; its length sets ``n_runs``.
     dt : float
@@ -109,6 +129,14 @@ def simulate(plant: RobotModel, controller: Controller, trajectory: SinusoidTraj
     """
     n_threads = nb.get_num_threads() if threads is None else int(threads)
     n_runs = faults.n_runs
+    per_run = isinstance(trajectory, ReferenceBatch)
+    if per_run and trajectory.n_runs != n_runs:
+        raise bad("trajectory", f"a ReferenceBatch of {n_runs} runs (one per fault row)",
+                  trajectory.n_runs)
+    if not per_run and not isinstance(trajectory, SinusoidTrajectory):
+        raise bad("trajectory", "a SinusoidTrajectory or a ReferenceBatch",
+                  type(trajectory).__name__)
+    references = trajectory if per_run else ReferenceBatch.fixed(trajectory, n_runs)
     if n_threads > 1 and n_runs >= 2 * _MIN_RUNS_PER_THREAD:
         groups = np.array_split(np.arange(n_runs), min(n_threads, n_runs // _MIN_RUNS_PER_THREAD))
 
@@ -116,7 +144,8 @@ def simulate(plant: RobotModel, controller: Controller, trajectory: SinusoidTraj
             i, idx = i_group
             nb.set_num_threads(1)  # thread-local: this worker's kernels stay serial
             sub = FaultBatch(*(np.asarray(a)[idx] for a in faults))
-            return _simulate_runs(plant, controller, trajectory, sub, idx, dt, n_steps, seed,
+            ref = trajectory.subset(idx) if per_run else trajectory
+            return _simulate_runs(plant, controller, ref, sub, idx, dt, n_steps, seed,
                                   position_std, torque_std, observers, feedback, substeps,
                                   record, progress if i == 0 else None)
 
@@ -124,25 +153,35 @@ def simulate(plant: RobotModel, controller: Controller, trajectory: SinusoidTraj
             parts = list(pool.map(part, enumerate(groups)))
         cat = lambda xs: np.concatenate(xs, axis=0)  # noqa: E731
         first = parts[0]
+        q_ref = (cat([r.q_ref for r in parts]) if per_run else
+                 np.broadcast_to(first.q_ref[0], (n_runs,) + first.q_ref.shape[1:]))
         return SimResult(first.t, *(cat([getattr(r, f) for r in parts])
                                     for f in ("q", "qd", "y", "tau", "tau_meas")),
-                         first.q_ref, cat([r.fault_class for r in parts]),
+                         q_ref, cat([r.fault_class for r in parts]),
                          cat([r.fault_joint for r in parts]),
                          {name: ObserverOutput(*(cat([getattr(r.observers[name], f) for r in parts])
                                                  for f in ObserverOutput._fields))
-                          for name in first.observers})
-    return _simulate_runs(plant, controller, trajectory, faults, np.arange(n_runs), dt, n_steps,
-                          seed, position_std, torque_std, observers, feedback, substeps, record,
-                          progress)
+                          for name in first.observers}, references)
+    res = _simulate_runs(plant, controller, trajectory, faults, np.arange(n_runs), dt, n_steps,
+                         seed, position_std, torque_std, observers, feedback, substeps, record,
+                         progress)
+    return res._replace(references=references)
 
 
 def simulate_scenario(scenario, specs, seed: int, plant: RobotModel, controller: Controller,
                       n_steps: int | None = None,
-                      progress: Callable[[int], None] | None = None) -> SimResult:
+                      progress: Callable[[int], None] | None = None,
+                      references: SinusoidTrajectory | ReferenceBatch | None = None
+                      ) -> SimResult:
     """Closed-loop runs of a scenario, one per fault specification.
 
     The scenario gives the reference, the time base and the measurement noise; run
     ``r`` carries ``specs[r]``. A thin layer over :func:`simulate`.
+
+    The references are the scenario's unless given: with ``[trajectory] variation =
+    "fixed"`` its one reference, with ``"per-run"`` run ``r``'s own draw from the
+    family, seeded by ``seed`` (:meth:`~robofdc.trajectory.SinusoidTrajectory.for_runs`;
+    the same seed, the same references, as for the noise).
 
     Parameters
     ----------
@@ -158,6 +197,8 @@ def simulate_scenario(scenario, specs, seed: int, plant: RobotModel, controller:
         Recorded ticks (default ``scenario.simulation.n_steps``).
     progress : callable, optional
         As for :func:`simulate`.
+    references : SinusoidTrajectory or ReferenceBatch, optional
+        Overrides the scenario's references (a batch: one per run).
 
     Returns
     -------
@@ -165,7 +206,9 @@ def simulate_scenario(scenario, specs, seed: int, plant: RobotModel, controller:
     """
     sim = scenario.simulation
     specs = list(specs)
-    return simulate(plant, controller, scenario.trajectory,
+    if references is None:
+        references = scenario.trajectory.for_runs(seed, len(specs))
+    return simulate(plant, controller, references,
                     FaultBatch.from_specs(specs, plant.n_joints),
                     dt=sim.dt, n_steps=sim.n_steps if n_steps is None else n_steps, seed=seed,
                     position_std=scenario.noise.position_std,
@@ -183,12 +226,17 @@ def _simulate_runs(plant, controller, trajectory, faults, run_index, dt, n_steps
     n = plant.n_joints
     p = plant.params
     t = np.arange(n_steps) * dt
-    ref_all = trajectory.evaluate(t)
+    ref_all = trajectory.evaluate(t)  # (n_steps, n) shared, or (n_runs, n_steps, n)
+    per_run = isinstance(trajectory, ReferenceBatch)
     pos_noise = NoiseStream(seed, run_index, n, position_std, stream=0)
     tq_noise = NoiseStream(seed, run_index, n, torque_std, stream=1)
 
-    q = np.tile(ref_all.q[0], (n_runs, 1))
-    qd = np.tile(ref_all.qd[0], (n_runs, 1))
+    if per_run:
+        q = ref_all.q[:, 0].copy()
+        qd = ref_all.qd[:, 0].copy()
+    else:
+        q = np.tile(ref_all.q[0], (n_runs, 1))
+        qd = np.tile(ref_all.qd[0], (n_runs, 1))
     q_next = np.empty_like(q)
     qd_next = np.empty_like(qd)
     y = np.empty_like(q)
@@ -203,6 +251,8 @@ def _simulate_runs(plant, controller, trajectory, faults, run_index, dt, n_steps
                for name in observers}
 
     def ref_at(k: int) -> Reference:
+        if per_run:
+            return Reference(*(np.ascontiguousarray(x[:, k]) for x in ref_all))
         return Reference(ref_all.q[k], ref_all.qd[k], ref_all.qdd[k])
 
     measure_batch(q, sensor, onset, 0.0, pos_noise.next(), y)
@@ -235,9 +285,12 @@ def _simulate_runs(plant, controller, trajectory, faults, run_index, dt, n_steps
         if progress is not None and (k + 1) % 256 == 0:
             progress(k + 1)
     fault_class, fault_joint = faults.labels(t if record else t[-1:])
+    if per_run:
+        q_ref = ref_all.q if record else ref_all.q[:, -1:]
+    else:
+        q_ref = np.broadcast_to(ref_all.q if record else ref_all.q[-1:], (n_runs, T, n))
     return SimResult(t if record else t[-1:], rec["q"], rec["qd"], rec["y"], rec["tau"],
-                     rec["tau_meas"], ref_all.q if record else ref_all.q[-1:],
-                     fault_class, fault_joint,
+                     rec["tau_meas"], q_ref, fault_class, fault_joint,
                      {name: ObserverOutput(*arrs) for name, arrs in obs_rec.items()})
 
 
