@@ -51,6 +51,11 @@ def test_round_trip_through_toml(tmp_path):
     ("[noise]\nposition_deg = -0.1\n", "noise.position_deg"),
     ("[noise]\ntorque_Nm = [1, 2]\n", "noise.torque_Nm"),
     ("[trajectory]\namplitude_deg = \"x\"\n", "trajectory.amplitude_deg"),
+    ("[trajectory]\namplitude_scale = [-0.1, 1.0]\n", "trajectory.amplitude_scale"),
+    ("[trajectory]\nfrequency_scale = [1.25, 0.75]\n", "trajectory.frequency_scale"),
+    ("[trajectory]\namplitude_scale = [0.75, nan]\n", "trajectory.amplitude_scale"),
+    ("[trajectory]\nfrequency_scale = 1.0\n", "trajectory.frequency_scale"),
+    ("[trajectory]\nvariation = \"always\"\n", "trajectory.variation"),
     ("[model]\nmass_scale = 0\n", "model.mass_scale"),
     ("simulation = 3\n", "simulation"),
     ("[simulation\n", "--config"),
@@ -98,3 +103,15 @@ def test_key_with_line_breaks_stays_one_line(tmp_path, key, capsys):
     assert main(["simulate", "--config", str(p)]) == 2
     err = capsys.readouterr().err
     assert len(err.splitlines()) == 1 and err.startswith("robofdc: error: fault.")
+
+
+def test_config_command_lists_the_reference_family(capsys):
+    from robofdc.cli import main
+    assert main(["config"]) == 0
+    out = capsys.readouterr().out
+    for key, unit, default in (("variation", "-", "'fixed'"),
+                               ("amplitude_scale", "-", "(0.75, 1.25)"),
+                               ("frequency_scale", "-", "(0.75, 1.25)"),
+                               ("random_phase", "-", "True"), ("motion", "-", "'varied'")):
+        line = next(x for x in out.splitlines() if x.strip().startswith(key + " "))
+        assert f"[{unit}]" in line and f"default {default}" in line, line

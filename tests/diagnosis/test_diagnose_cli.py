@@ -83,6 +83,16 @@ def test_tiny_diagnose_writes_metrics_and_figures(tiny_config, tmp_path, capsys)
     cols, meta = read_table(out / "dataset.parquet")
     assert cols["label"].size == 2000 and "ANHVSO.E_tau6" in cols
     assert "[diagnosis]" in meta["robofdc.config"] and "[noise]" in meta["robofdc.config"]
+    # varied motion by default: each run's reference in the rows, the family in metrics
+    assert cols["ref_phase_deg1"].dtype == np.float32
+    per_run = {r: p for r, p in zip(cols["run"], cols["ref_phase_deg1"])}
+    assert len(set(per_run.values())) == len(per_run) > 100
+    assert np.all((cols["ref_amplitude_scale2"] >= 0.75) & (cols["ref_amplitude_scale2"] <= 1.25))
+    motion = m["dataset"]["motion"]
+    assert motion["motion"] == "varied" and motion["amplitude_scale"] == [0.75, 1.25]
+    assert motion["frequency_scale"] == [0.75, 1.25] and motion["random_phase"] is True
+    assert 0.75 <= motion["drawn_frequency_scale"][0] < motion["drawn_frequency_scale"][1] <= 1.25
+    assert json.loads(meta["robofdc.dataset"])["motion"] == "varied"
     assert not list(out.glob(".*tmp*"))  # no temporary left
 
 
@@ -111,6 +121,16 @@ def test_random_split_option(tiny_config, tmp_path):
     ([], "[diagnosis]\nbogus = 1\n", "diagnosis.bogus"),
     ([], "[diagnosis]\nlabels = \"straddle\"\n", "labels"),
     ([], "[diagnosis]\nmin_fault_s = -0.1\n", "min_fault_s"),
+    ([], "[diagnosis]\nmotion = \"random\"\n", "diagnosis.motion"),
+    # joint 3 moves around -180 deg by 20 deg; its limit is -225 deg: a factor 3 leaves it
+    ([], "[trajectory]\namplitude_scale = [0.75, 3.0]\n",
+     "trajectory.amplitude_scale: expected offset_deg +- amplitude_deg * max scale inside "
+     "[-225, 45] deg on joint 3, got '[0.75, 3.0]: -180 +- 20 * 3 deg'"),
+    ([], "[trajectory]\namplitude_scale = [-0.25, 1.25]\n",
+     "trajectory.amplitude_scale: expected [min, max] with 0 <= min <= max, got [-0.25, 1.25]"),
+    ([], "[trajectory]\nfrequency_scale = [1.25, 0.75]\n",
+     "trajectory.frequency_scale: expected [min, max] with 0 <= min <= max, got [1.25, 0.75]"),
+    ([], "[trajectory]\nfrequency_scale = [0.75, nan]\n", "trajectory.frequency_scale"),
 ])
 def test_bad_inputs_one_line_exit_2_nothing_written(tmp_path, capsys, args, extra, match):
     out = tmp_path / "never"

@@ -58,8 +58,9 @@ from robofdc.scenario import Scenario
 DESIGNS: tuple[str, ...] = ("grid", "random")
 #: Torque-network options of the NHVSO / ANHVSO.
 NN_MODES: tuple[str, ...] = ("train", "none")
-#: Format version of the manifest and shards (part of the design hash).
-FORMAT_VERSION = 1
+#: Format version of the manifest and shards (part of the design hash); 2: shards hold
+#: each run's reference parameters.
+FORMAT_VERSION = 2
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,9 @@ and renames it into place with :func:`os.replace`, so a shard either exists comp
 not at all.
 
 Shard layout: one row per (run, observer); columns :data:`PARAM_COLUMNS` (the point's
-effective scenario parameters, the same in every row), identification (``point``,
+effective scenario parameters, the same in every row), the run's reference
+(``ref_amplitude_scale1..6``, ``ref_frequency_scale1..6``, ``ref_phase_deg1..6``: 1, 1
+and ``phase_deg`` unless ``[trajectory] variation = "per-run"``), identification (``point``,
 ``run``, ``observer``, ``seed``), the detection metrics of
 :class:`robofdc.detection.RunMetrics`, the magnitude errors, the classifier's window
 counts, and the ROC score histograms (list columns). The Parquet key/value metadata
@@ -33,6 +35,7 @@ from robofdc.detection import (Calibration, calibrate, magnitude_error, run_metr
                                window_energies, window_labels)
 from robofdc.faults import CLASSES, FaultSpec
 from robofdc.seeds import sub_seed
+from robofdc.trajectory import REFERENCE_UNITS
 
 #: Effective scenario parameters recorded in every shard row, with units.
 PARAM_COLUMNS: dict[str, str] = {
@@ -74,16 +77,17 @@ def simulate_specs(scenario, specs, seed: int):
     from robofdc.scenario import build_models
     from robofdc.sim import simulate_scenario
     plant, nominal = build_models(scenario)
-    scenario.trajectory.check_limits(plant.q_min, plant.q_max)
+    traj = scenario.trajectory
+    traj.check_limits(plant.q_min, plant.q_max, family=traj.variation == "per-run")
     specs = list(specs)
     # robofdc.sim.simulate starts a batch of ONE run from a read-only broadcast view:
-    # simulate two copies and keep run 0, whose noise does not depend on the batch size.
+    # simulate two copies and keep run 0, whose noise (and, with [trajectory] variation =
+    # "per-run", reference) does not depend on the batch size.
     pad = len(specs) == 1
     res = simulate_scenario(scenario, specs * 2 if pad else specs, seed, plant,
                             baseline_controller(scenario, nominal))
     if pad:
-        res = res._replace(**{k: getattr(res, k)[:1] for k in
-                              ("q", "qd", "y", "tau", "tau_meas", "fault_class", "fault_joint")})
+        res = res.select(slice(0, 1))
     return res, nominal
 
 
@@ -181,8 +185,10 @@ def prepare_setup(campaign: Campaign, out_dir: str | Path, say=lambda msg: None)
 def _classifier_settings(campaign: Campaign):
     import dataclasses
     # the campaign scores every window after the onset (robofdc.detection.window_labels),
-    # so its classifier learns post-onset windows
+    # so its classifier learns post-onset windows; its runs move as the campaign's do
+    per_run = campaign.base.trajectory.variation == "per-run"
     return dataclasses.replace(campaign.sections["diagnosis"], labels="post-onset",
+                               motion="varied" if per_run else "fixed",
                                min_runs_per_class=2,
                                nn_train_runs=1, baselines=(), save_dataset=False,
                                figures=False)
@@ -299,6 +305,7 @@ def point_table(campaign: Campaign, index: int, setup: Setup) -> pa.Table:
               "actuator_Nm": float(f.actuator_Nm), "sensor_deg": float(f.sensor_deg),
               "onset_s": float(f.onset_s), "mass_scale": float(sc.model.mass_scale),
               "inertia_scale": float(sc.model.inertia_scale)}
+    ref_cols = {k: v.astype(float).tolist() for k, v in res.references.columns().items()}
     for name, obs in bank.items():
         out = run_observer(obs, res.y, res.tau_meas, dt)
         finite = np.all(np.isfinite(out.position_residual), axis=(1, 2)) & \
@@ -316,6 +323,8 @@ def point_table(campaign: Campaign, index: int, setup: Setup) -> pa.Table:
         add("seed", [sim.seed] * n)
         for k, v in params.items():
             add(k, [v] * n)
+        for k, v in ref_cols.items():
+            add(k, v)
         add("finite", finite)
         add("detected", m.detected)
         add("delay_s", m.delay_s)
@@ -347,7 +356,7 @@ def point_table(campaign: Campaign, index: int, setup: Setup) -> pa.Table:
     meta = {"robofdc.design_hash": campaign.design_hash,
             "robofdc.point": json.dumps({"index": index, "seed": point.seed,
                                          "values": point.values}, sort_keys=True),
-            "robofdc.units": json.dumps({**PARAM_COLUMNS, "delay_s": "s",
+            "robofdc.units": json.dumps({**PARAM_COLUMNS, **REFERENCE_UNITS, "delay_s": "s",
                                          "false_alarms_per_s": "1/s",
                                          "magnitude_error_Nm": "N*m"})}
     return table.replace_schema_metadata(meta)

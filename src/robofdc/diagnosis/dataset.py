@@ -2,11 +2,12 @@
 compute every window's residual energies.
 
 Pipeline of :func:`generate_dataset`: train the NHVSO/ANHVSO torque network on
-``nn_train_runs`` separate fault-free runs (their own noise, never the diagnosis runs)
--> simulate the designed runs (:func:`robofdc.diagnosis.design.design_runs`) in chunks of
-``chunk_runs`` (numba-batched closed loop, baseline computed-torque PID) -> run each
-observer offline on the recorded ``(y, tau_meas)`` -> residual energies of the kept
-windows (paper Eq. 23, :mod:`robofdc.features`).
+``nn_train_runs`` separate fault-free runs (their own noise and, with ``motion =
+"varied"``, their own reference draws; never the diagnosis runs) -> simulate the
+designed runs (:func:`robofdc.diagnosis.design.design_runs`) in chunks of
+``chunk_runs``, each run on its own reference (numba-batched closed loop, baseline
+computed-torque PID) -> run each observer offline on the recorded ``(y, tau_meas)``
+-> residual energies of the kept windows (paper Eq. 23, :mod:`robofdc.features`).
 
 The on-disk form is ``dataset.parquet`` (:func:`dataset_columns`, :func:`dataset_metadata`,
 :func:`read_dataset`).
@@ -23,17 +24,18 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from robofdc.diagnosis.design import RunDesign, design_runs
+from robofdc.diagnosis.design import REFERENCE_SEED_KEY, RunDesign, design_runs
 from robofdc.diagnosis.settings import OBSERVERS, DiagnosisSettings
 from robofdc.faults import CLASSES, FaultSpec
 from robofdc.features import FEATURE_NAMES, energy_at, residual_channels
 from robofdc.scenario import Scenario, build_models
 from robofdc.seeds import sub_seed
+from robofdc.trajectory import REFERENCE_UNITS, ReferenceBatch
 
 #: Fault kinds of the figure runs (:func:`example_runs`), in the order of :data:`CLASSES`.
 FAULT_KINDS_ORDER = ("none", "actuator", "sensor", "actuator-sensor")
-#: Per-run fields of a SimResult (split between data-set and figure runs).
-_RUN_FIELDS = ("q", "qd", "y", "tau", "tau_meas", "fault_class", "fault_joint")
+#: ``sub_seed(seed, NETWORK_SEED_KEY)`` seeds the noise and references of the network's runs.
+NETWORK_SEED_KEY = 4
 #: ``(nominal, y, tau, dt) -> {name: Observer}``: the observers of a data set, built
 #: from fault-free runs (see :func:`default_observers`).
 ObserverFactory = Callable[[Any, np.ndarray, np.ndarray, float], Mapping[str, Any]]
@@ -121,14 +123,20 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
     t0 = time.perf_counter()
     design = design_runs(scenario, settings, samples, seed)
     plant, nominal = build_models(scenario)
-    scenario.trajectory.check_limits(plant.q_min, plant.q_max)
+    varied = settings.motion == "varied"
+    traj = scenario.trajectory
+    traj.check_limits(plant.q_min, plant.q_max, family=varied)
     controller = baseline_controller(scenario, nominal)
     dt = design.dt
 
-    # Fault-free training runs of the network: their own noise seed, not in the data.
+    # Fault-free training runs of the network: their own noise seed and reference draws
+    # (the same family as the data set's runs, other members), not in the data.
     t = time.perf_counter()
     train_specs = [FaultSpec(kind="none", onset_s=0.0)] * settings.nn_train_runs
-    tr = simulate_scenario(scenario, train_specs, sub_seed(seed, 4), plant, controller)
+    train_seed = sub_seed(seed, NETWORK_SEED_KEY)
+    tr = simulate_scenario(scenario, train_specs, train_seed, plant, controller,
+                           references=traj.draw(train_seed, len(train_specs)) if varied
+                           else traj)
     timings["nn_train_sim_s"] = time.perf_counter() - t
     t = time.perf_counter()
     if observer_factory is None:
@@ -140,7 +148,8 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
     names = list(observers)
     say(f"observers ready ({', '.join(names)}); simulating {len(design.specs)} runs")
 
-    # Figure runs: the scenario's [fault] joint and magnitudes, onset mid-range.
+    # Figure runs: the scenario's [fault] joint and magnitudes, onset mid-range, on the
+    # base reference whatever the motion (so that the figures compare like with like).
     onset_fig = 0.5 * (settings.onset_min_s + settings.onset_max_s)
     example_specs = [replace(scenario.fault, kind=k, onset_s=onset_fig)
                      for k in FAULT_KINDS_ORDER]
@@ -153,25 +162,29 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
     for ci, r0 in enumerate(range(0, len(design.specs), chunk)):
         r1 = min(r0 + chunk, len(design.specs))
         rows = slice(bounds[r0], bounds[r1])
-        if rows.stop == rows.start:
+        if rows.stop == rows.start and ci > 0:  # no kept window (chunk 0 has the figure runs)
             continue
         t = time.perf_counter()
         specs = design.specs[r0:r1]
+        refs = design.references.subset(slice(r0, r1)) if varied else traj
         if ci == 0:  # the figure runs ride along with the first chunk (one loop less)
             specs = specs + example_specs
+            if varied:
+                refs = ReferenceBatch.concatenate(
+                    [refs, ReferenceBatch.fixed(traj, len(example_specs))])
         steps = int(design.run_steps[r0:r1].max())
         if ci == 0:  # the figure runs need the whole run
             steps = design.n_steps
         res = simulate_scenario(scenario, specs, sub_seed(seed, 5, ci), plant, controller,
-                                steps)
+                                steps, references=refs)
         if ci == 0:
             k = r1 - r0
-            ex_res = res._replace(**{f: getattr(res, f)[k:] for f in _RUN_FIELDS})
-            res = res._replace(**{f: getattr(res, f)[:k] for f in _RUN_FIELDS})
+            ex_res = res.select(slice(k, None))
+            res = res.select(slice(0, k))
         sim_s += time.perf_counter() - t
         t = time.perf_counter()
         local = design.run[rows] - r0
-        for name, obs in observers.items():
+        for name, obs in (observers.items() if local.size else ()):
             out = run_observer(obs, res.y, res.tau_meas, dt)
             ch = residual_channels(out.position_residual, out.torque_residual)
             feats[name][rows] = energy_at(ch, local, design.start[rows], design.window)
@@ -218,16 +231,22 @@ def example_runs(scenario: Scenario, observers: Mapping[str, Any], res) -> dict:
 
 
 def dataset_columns(data: Dataset) -> dict[str, np.ndarray]:
-    """The columns of ``dataset.parquet``: one row per sample.
+    """The columns of ``dataset.parquet``: one row per sample, rows sorted by run.
 
     ``run``, ``t_start_s`` (window start, s), ``label``, ``class``, ``fault_joint`` (0
-    for normal samples), then ``<OBSERVER>.E_pos1 .. <OBSERVER>.E_tau6`` (float32,
+    for normal samples), the run's reference ``ref_amplitude_scale1..6``,
+    ``ref_frequency_scale1..6`` (factors on ``[trajectory]`` ``amplitude_deg``,
+    ``frequency_hz``) and ``ref_phase_deg1..6`` (deg; float32; with ``motion = "fixed"``
+    1, 1 and ``phase_deg``), then ``<OBSERVER>.E_pos1 .. <OBSERVER>.E_tau6`` (float32,
     rad^2 and (N*m)^2) for every observer.
     """
     cols: dict[str, np.ndarray] = {
         "run": data.run.astype(np.int32), "t_start_s": data.start * data.design.dt,
         "label": data.label, "class": np.asarray(CLASSES)[data.label],
         "fault_joint": data.fault_joint}
+    if data.design.references is not None:
+        for name, per_run in data.design.references.columns().items():
+            cols[name] = per_run.astype(np.float32)[data.run]
     for name, X in data.features.items():
         for k, f in enumerate(FEATURE_NAMES):
             cols[f"{name}.{f}"] = X[:, k]
@@ -238,14 +257,43 @@ def dataset_metadata(data: Dataset, settings: DiagnosisSettings, config_toml: st
                      samples: int, seed: int) -> dict[str, str]:
     """The schema metadata of ``dataset.parquet``: ``robofdc.version``,
     ``robofdc.config`` (the complete TOML of the run) and ``robofdc.dataset`` (JSON:
-    samples, seed, window and hop, tick period, classes, units)."""
+    samples, seed, window and hop, tick period, classes, motion, units)."""
     from robofdc import __version__
     return {"robofdc.version": __version__, "robofdc.config": config_toml,
             "robofdc.dataset": json.dumps({
                 "samples": samples, "seed": seed, "window_s": settings.window_s,
                 "window_ticks": data.design.window, "hop_ticks": data.design.hop,
-                "dt_s": data.design.dt, "classes": list(CLASSES),
-                "units": {"E_pos": "rad^2", "E_tau": "(N*m)^2", "t_start_s": "s"}})}
+                "dt_s": data.design.dt, "classes": list(CLASSES), "motion": settings.motion,
+                "units": {"E_pos": "rad^2", "E_tau": "(N*m)^2", "t_start_s": "s",
+                          **REFERENCE_UNITS}})}
+
+
+def motion_summary(scenario: Scenario, settings: DiagnosisSettings, design: RunDesign,
+                   seed: int) -> dict:
+    """What ``metrics.json`` records of the runs' references (its ``dataset.motion``).
+
+    ``motion``; the base reference (``[trajectory]`` amplitudes, deg, frequencies, Hz,
+    phases and offsets, deg); for varied motion the family (``amplitude_scale``,
+    ``frequency_scale``, ``random_phase``), the seeds of the data-set runs' and the
+    network runs' draws, and the range of the factors drawn for the data set.
+    """
+    tr = scenario.trajectory
+    out: dict[str, Any] = {
+        "motion": settings.motion,
+        "base": {"amplitude_deg": list(tr.amplitude_deg), "frequency_hz": list(tr.frequency_hz),
+                 "phase_deg": list(tr.phase_deg), "offset_deg": list(tr.offset_deg)}}
+    if settings.motion == "varied":
+        refs = design.references
+        out.update({
+            "amplitude_scale": list(tr.amplitude_scale),
+            "frequency_scale": list(tr.frequency_scale), "random_phase": tr.random_phase,
+            "reference_seed": sub_seed(seed, REFERENCE_SEED_KEY),
+            "network_reference_seed": sub_seed(seed, NETWORK_SEED_KEY),
+            "drawn_amplitude_scale": [float(refs.amplitude_scale.min()),
+                                      float(refs.amplitude_scale.max())],
+            "drawn_frequency_scale": [float(refs.frequency_scale.min()),
+                                      float(refs.frequency_scale.max())]})
+    return out
 
 
 def read_dataset(path: str | Path) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:

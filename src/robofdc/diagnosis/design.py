@@ -1,8 +1,11 @@
 """Data-set design of the diagnosis: which runs to simulate, which windows to keep.
 
-* every run follows the scenario's reference at ``[simulation] rate_hz``, with its own
-  measurement noise, for ``[simulation] duration_s`` (onset labels: until the last
-  possible onset window ends, ``onset_max_s + window_s``);
+* every run follows its own reference, drawn from the ``[trajectory]`` family
+  (``[diagnosis] motion = "varied"``, the default; run ``i``'s from its own child seed,
+  :meth:`~robofdc.trajectory.SinusoidTrajectory.draw`) or the scenario's one reference
+  (``"fixed"``), at ``[simulation] rate_hz``, with its own measurement noise, for
+  ``[simulation] duration_s`` (onset labels: until the last possible onset window
+  ends, ``onset_max_s + window_s``);
 * a fault run has one fault on one joint drawn uniformly from ``fault_joints``, with a
   random sign, the scenario's magnitudes (``[fault] actuator_Nm``, ``sensor_deg``) and
   an onset drawn uniformly in ``[onset_min_s, onset_max_s]``; the same number of runs
@@ -30,9 +33,13 @@ import numpy as np
 from robofdc.diagnosis.settings import DiagnosisSettings, check_samples, check_time_base
 from robofdc.faults import CLASSES, FaultSpec
 from robofdc.scenario import Scenario
+from robofdc.seeds import sub_seed
+from robofdc.trajectory import ReferenceBatch
 
 #: Onset labels: one normal run per this many runs of each fault class.
 NORMAL_RUN_EVERY = 4
+#: ``sub_seed(seed, REFERENCE_SEED_KEY)`` seeds the data-set runs' references.
+REFERENCE_SEED_KEY = 6
 
 
 class RunDesign(NamedTuple):
@@ -56,6 +63,11 @@ class RunDesign(NamedTuple):
         Tick period, s.
     run_steps : ndarray of shape (n_runs,), int64
         Ticks each run needs (no kept window ends later); runs are ordered by it.
+    references : ReferenceBatch
+        The reference of each run: with ``motion = "varied"`` run ``i``'s draw from the
+        scenario's family, ``SinusoidTrajectory.draw(sub_seed(seed,
+        REFERENCE_SEED_KEY), n_runs)`` (it depends on the seed and ``i`` only); with
+        ``"fixed"`` the scenario's reference for every run.
     """
 
     specs: list
@@ -68,6 +80,7 @@ class RunDesign(NamedTuple):
     n_steps: int
     dt: float
     run_steps: np.ndarray
+    references: ReferenceBatch | None = None
 
 
 def _seeds(seed: int, n: int) -> list[np.random.SeedSequence]:
@@ -213,5 +226,10 @@ def design_runs(scenario: Scenario, settings: DiagnosisSettings, samples: int, s
     keep = np.concatenate([pick_rng.choice(np.flatnonzero(label == c), n_per_class,
                                            replace=False) for c in range(len(CLASSES))])
     keep.sort()  # candidates are in (run, start) order already
+    # drawn for the final run order, so that run i's reference is a function of (seed, i)
+    if settings.motion == "varied":
+        references = scenario.trajectory.draw(sub_seed(seed, REFERENCE_SEED_KEY), len(specs))
+    else:
+        references = ReferenceBatch.fixed(scenario.trajectory, len(specs))
     return RunDesign(specs, rc, run[keep], start[keep], label[keep], window, hop, n_steps, dt,
-                     run_steps.astype(np.int64))
+                     run_steps.astype(np.int64), references)

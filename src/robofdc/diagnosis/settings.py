@@ -27,6 +27,8 @@ OBSERVERS: tuple[str, ...] = ("VSO", "HVSO", "NHVSO", "ANHVSO")
 SPLITS: tuple[str, ...] = ("run", "random")
 #: Which windows of a fault run carry its fault label (``[diagnosis] labels``).
 LABELLINGS: tuple[str, ...] = ("onset", "post-onset")
+#: Which reference each run follows (``[diagnosis] motion``).
+MOTIONS: tuple[str, ...] = ("varied", "fixed")
 #: Default total number of samples of the command (a quick run); 2,000,000 is paper scale.
 QUICK_SAMPLES = 40_000
 PAPER_SAMPLES = 2_000_000
@@ -51,6 +53,10 @@ class DiagnosisSettings:
     min_fault_s: float = param(0.1, "s", "onset labels: least faulty time in a fault "
                                "window (one time constant 1/psi of the torque residual); at most "
                                "the window")
+    motion: str = param("varied", "-", "varied: each run (data set and network training) "
+                        "draws its own reference from the [trajectory] family "
+                        "(amplitude_scale, frequency_scale, random_phase) | fixed: every "
+                        "run follows the [trajectory] reference itself")
     fault_joints: tuple[int, ...] = param((1, 2, 3, 4, 5, 6), "-",
                                           "joints a fault is drawn on, uniformly, 1..6")
     min_runs_per_class: int = param(8, "-", "fewest runs per class (so that a split by run "
@@ -84,6 +90,7 @@ class DiagnosisSettings:
         if self.onset_max_s < self.onset_min_s:
             raise bad("onset_max_s", f"a time >= onset_min_s = {self.onset_min_s:g}",
                       self.onset_max_s)
+        set_field(self, "motion", check_choice("motion", self.motion, MOTIONS))
         joints = self.fault_joints
         if isinstance(joints, int) and not isinstance(joints, bool):
             joints = (joints,)

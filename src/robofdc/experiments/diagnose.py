@@ -22,8 +22,8 @@ from robofdc.config import as_dict
 from robofdc.diagnosis import (PAPER_TABLE3, QUICK_SAMPLES, SPLITS, Dataset, DiagnosisSettings,
                                ObserverFactory, check_samples, check_time_base, config_toml,
                                dataset_columns, dataset_metadata, evaluate, format_table3,
-                               generate_dataset, plot_confusion, plot_energies, plot_residuals,
-                               split_indices, split_summary)
+                               generate_dataset, motion_summary, plot_confusion, plot_energies,
+                               plot_residuals, split_indices, split_summary)
 from robofdc.errors import bad
 from robofdc.faults import CLASSES
 from robofdc.features import FEATURE_NAMES
@@ -96,7 +96,8 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
         "robofdc_version": __version__,
         "samples": samples, "split": split, "kernel": kernel, "seed": seed,
         "classes": list(CLASSES), "features": list(FEATURE_NAMES),
-        "dataset": split_summary(data, train, test, settings),
+        "dataset": {**split_summary(data, train, test, settings),
+                    "motion": motion_summary(scenario, settings, data.design, seed)},
         "observers": results,
         "paper_table3_percent": PAPER_TABLE3,
         "config": as_dict({"diagnosis": settings}),
