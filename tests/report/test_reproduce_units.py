@@ -63,3 +63,14 @@ def test_bad_arguments_write_nothing(tmp_path):
     with pytest.raises(ConfigError, match="--seed"):
         rp.reproduce(tmp_path / "o", scale="smoke", seed=-1, progress=False)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+
+
+def test_reference_family_outside_the_limits_refused_before_any_stage(tmp_path):
+    cfg = tmp_path / "c.toml"
+    for text in ('[trajectory]\namplitude_scale = [0.75, 3.0]\n',   # used by the diagnosis
+                 '[trajectory]\nvariation = "per-run"\namplitude_scale = [0.75, 3.0]\n'
+                 '[diagnosis]\nmotion = "fixed"\n'):                 # used by the others
+        cfg.write_text(text)
+        with pytest.raises(ConfigError, match=r"trajectory\.amplitude_scale: .*joint 3"):
+            rp.reproduce(tmp_path / "o", scale="smoke", config=cfg, progress=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.toml"]

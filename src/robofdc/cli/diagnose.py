@@ -44,8 +44,8 @@ def run(args: argparse.Namespace) -> int:
     from robofdc.classify import KERNELS
     from robofdc.config import load_scenario
     from robofdc.errors import bad
-    from robofdc.diagnosis import (SPLITS, check_samples, check_time_base, config_schema,
-                                   format_table3)
+    from robofdc.diagnosis import (SPLITS, check_references, check_samples, check_time_base,
+                                   config_schema, format_table3)
     from robofdc.experiments.diagnose import run_diagnosis
     from robofdc.params import check_choice
 
@@ -65,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
     scenario, sections = load_scenario(args.config, overrides, config_schema())
     settings = sections["diagnosis"]
     check_time_base(scenario, settings)
+    check_references(scenario, settings)
 
     def say(msg: str) -> None:
         sys.stderr.write(f"diagnose: {msg}\n")

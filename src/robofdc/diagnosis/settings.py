@@ -4,7 +4,8 @@
 range, labels, fault joints), the split and the classifiers; ``docs/diagnosis.md``
 gives the reason for every default. :func:`check_samples` and
 :func:`check_time_base` refuse, before any simulation, a sample count or a time base
-the design cannot meet.
+the design cannot meet; :func:`check_references` a reference (family) outside the
+joint limits.
 """
 
 from __future__ import annotations
@@ -175,6 +176,22 @@ def check_time_base(scenario: Scenario, settings: DiagnosisSettings) -> None:
     if settings.onset_min_s < settings.warmup_s:
         raise bad("diagnosis.onset_min_s", f"a time >= warmup_s = {settings.warmup_s:g} s",
                   settings.onset_min_s)
+
+
+def check_references(scenario: Scenario, settings: DiagnosisSettings, *,
+                     per_run_elsewhere: bool = False) -> None:
+    """Refuse, before any simulation, references that leave the plant's joint limits.
+
+    The ``[trajectory]`` reference always; its family's largest member
+    (``amplitude_scale``) where it is drawn from: with ``motion = "varied"``, and with
+    ``per_run_elsewhere`` (``robofdc reproduce``, whose other stages follow
+    ``[trajectory] variation``) also with ``variation = "per-run"``.
+    """
+    from robofdc.scenario import build_models  # Pinocchio: loaded when needed
+    family = settings.motion == "varied" or (per_run_elsewhere and
+                                             scenario.trajectory.variation == "per-run")
+    plant, _ = build_models(scenario)
+    scenario.trajectory.check_limits(plant.q_min, plant.q_max, family=family)
 
 
 def config_toml(scenario: Scenario, settings: DiagnosisSettings, gains=None) -> str:

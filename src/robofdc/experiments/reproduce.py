@@ -378,7 +378,7 @@ def reproduce(out_dir: str | Path, *, scale: str | ScalePlan = "quick", seed: in
         Bad scale, seed, configuration or output path (before any computation).
     """
     from robofdc.config import to_toml
-    from robofdc.diagnosis import check_samples, check_time_base
+    from robofdc.diagnosis import check_references, check_samples, check_time_base
     from robofdc.params import check_int
     from robofdc.report import compare_with_paper, paper
     from robofdc.report import html as report_html
@@ -393,6 +393,7 @@ def reproduce(out_dir: str | Path, *, scale: str | ScalePlan = "quick", seed: in
     scenario, sections = load_config(config, plan, seed)
     check_samples(plan.samples)
     check_time_base(scenario, sections["diagnosis"])
+    check_references(scenario, sections["diagnosis"], per_run_elsewhere=True)
     toml = to_toml(sections)
 
     prog = _Progress(progress)
