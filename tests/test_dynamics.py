@@ -29,13 +29,25 @@ def close(got, ref, rtol=RTOL):
     np.testing.assert_allclose(got, ref, rtol=0.0, atol=rtol * max(np.abs(ref).max(), 1e-300))
 
 
-def random_chain(n: int, seed: int) -> RobotModel:
-    """A serial revolute-z chain with random placements, full inertias and friction."""
+def random_joint(rng: np.random.Generator, i: int, axes: bool) -> object:
+    """Revolute-z, or with ``axes`` one of x, y, z and an arbitrary axis in turn."""
+    if not axes:
+        return pin.JointModelRZ()
+    kind = i % 4
+    if kind == 3:
+        axis = rng.normal(size=3)
+        return pin.JointModelRevoluteUnaligned(axis / np.linalg.norm(axis))
+    return (pin.JointModelRX(), pin.JointModelRY(), pin.JointModelRZ())[kind]
+
+
+def random_chain(n: int, seed: int, axes: bool = False) -> RobotModel:
+    """A serial revolute chain with random placements, full inertias and friction;
+    revolute-z, or with ``axes`` about x, y, z and random axes."""
     rng = np.random.default_rng(seed)
     model = pin.Model()
     for i in range(n):
         placement = pin.SE3(pin.exp3(rng.normal(size=3)), rng.uniform(-0.3, 0.3, 3))
-        j = model.addJoint(i, pin.JointModelRZ(), placement, f"j{i}")
+        j = model.addJoint(i, random_joint(rng, i, axes), placement, f"j{i}")
         a = rng.normal(size=(3, 3))
         inertia = a @ a.T + 0.1 * np.eye(3)
         model.appendBodyToJoint(j, pin.Inertia(rng.uniform(0.5, 3.0), rng.uniform(-0.2, 0.2, 3),
@@ -51,6 +63,7 @@ ROBOTS = {
     "full": lambda: puma560(),
     "rigid": lambda: puma560(motor_inertia=False, friction=False),
     "random7": lambda: random_chain(7, 1),
+    "random7axes": lambda: random_chain(7, 14, axes=True),
 }
 
 
@@ -325,6 +338,59 @@ def test_kernels_compose_inside_njit():
 
 # ------------------------------------------------------------------------------------- #
 # DynamicsParams.from_pinocchio errors
+
+
+def test_revolute_z_joints_are_copied_unchanged():
+    # the PUMA 560's parameters are its Pinocchio placements and bodies, bit for bit
+    robot = puma560()
+    p, model = robot.params, robot.pin_model
+    for i in range(6):
+        placement, body = model.jointPlacements[i + 1], model.inertias[i + 1]
+        np.testing.assert_array_equal(p.rot[i], placement.rotation)
+        np.testing.assert_array_equal(p.pos[i], placement.translation)
+        np.testing.assert_array_equal(p.com[i], body.lever)
+        np.testing.assert_array_equal(p.inertia[i], 0.5 * (body.inertia + body.inertia.T))
+
+
+@pytest.mark.parametrize("axis", [(1, 0, 0), (0, 1, 0), (0, 0, -1), (0.3, -0.4, 0.5),
+                                  (1e-9, 0, 1), (-1, 1e-12, 0)])
+def test_axis_turn_is_a_rotation_onto_the_axis(axis):
+    unit = np.array(axis, dtype=float) / np.linalg.norm(axis)
+    joint = {(1, 0, 0): pin.JointModelRX(), (0, 1, 0): pin.JointModelRY()}.get(
+        axis, pin.JointModelRevoluteUnaligned(unit))
+    a = dyn._axis_turn(joint, 1)
+    # orthonormal to rounding (1e-15), a proper rotation, z onto the unit axis
+    close(a.T @ a, np.eye(3), rtol=1e-15)
+    assert np.linalg.det(a) == pytest.approx(1.0, abs=1e-15)
+    close(a[:, 2], unit, rtol=1e-15)
+
+
+def test_axis_must_be_a_unit_vector():
+    # Pinocchio turns a joint with a longer axis by |axis| q: not a plain revolute joint
+    joint = pin.JointModelRevoluteUnaligned(np.array([0.0, 0.0, 2.0]))
+    with pytest.raises(ConfigError, match=r"^model.joints\[3\].axis: expected a unit vector"):
+        dyn._axis_turn(joint, 3)
+
+
+def test_x_and_y_joints_equal_z_joints_in_turned_frames():
+    # A joint about x (or y) with placement X is a joint about z with placement X A:
+    # the permutation A of _AXIS_TURNS is exact, so both give the same parameters.
+    rng = np.random.default_rng(15)
+    for joint, kind in ((pin.JointModelRX(), "JointModelRX"), (pin.JointModelRY(), "JointModelRY")):
+        turn = dyn._AXIS_TURNS[kind]
+        placement = pin.SE3(pin.exp3(rng.normal(size=3)), rng.normal(size=3))
+        body = pin.Inertia.Random()
+        model, same = pin.Model(), pin.Model()
+        # bodies set, not appended: appending recomputes the centre of mass (m c / m)
+        model.addJoint(0, joint, placement, "a")
+        model.inertias[1] = body
+        same.addJoint(0, pin.JointModelRZ(),
+                      pin.SE3(placement.rotation @ turn, placement.translation), "a")
+        same.inertias[1] = pin.Inertia(body.mass, turn.T @ body.lever,
+                                       turn.T @ body.inertia @ turn)
+        for field, got, want in zip(DynamicsParams._fields, DynamicsParams.from_pinocchio(model),
+                             DynamicsParams.from_pinocchio(same)):
+            np.testing.assert_array_equal(got, want, err_msg=f"{kind} {field}")
 
 
 def test_from_pinocchio_rejects_other_joints():

@@ -1,4 +1,4 @@
-"""Numba-compiled rigid-body dynamics of serial chains of revolute-z joints.
+"""Numba-compiled rigid-body dynamics of serial chains of revolute joints.
 
 The hot path of every simulation, observer and controller loop. A robot is a
 :class:`DynamicsParams` tuple of arrays (built once from a ``pinocchio.Model`` with
@@ -40,7 +40,13 @@ functions run their loops without reference counting).
 
 Joint ``i`` (0-based) rotates about the z axis of its own frame; its frame, at
 ``q_i = 0``, sits at ``(rot[i], pos[i])`` in the frame of joint ``i - 1`` (the world
-for ``i = 0``), as in Pinocchio's ``Model.jointPlacements``.
+for ``i = 0``), as in Pinocchio's ``Model.jointPlacements``. A revolute joint about
+any other axis (Pinocchio's ``JointModelRX``, ``JointModelRY``,
+``JointModelRevoluteUnaligned``) is brought to this form once, by
+:meth:`DynamicsParams.from_pinocchio`: its frame is turned by a constant rotation
+``A`` with ``A z = axis`` (a rotation about ``axis`` by ``q`` is ``A Rz(q) A^T``), so
+the kernels have one joint model and pay nothing for the others. Revolute-z joints
+are taken as they are, number for number.
 
 Why this module is long (over 900 lines): the recursions share their passes and
 helpers, and the batches one template, but what remains is in one place on purpose:
@@ -89,11 +95,14 @@ __all__ = [
 
 
 class DynamicsParams(NamedTuple):
-    """Dynamic parameters of a serial chain of revolute-z joints, as float64 arrays.
+    """Dynamic parameters of a serial chain of revolute joints, as float64 arrays.
 
     All arrays are C-contiguous float64; ``n`` is the number of joints. Build it with
     :meth:`from_pinocchio` rather than by hand; ``_replace`` gives variants (e.g.
-    ``p._replace(gravity=np.zeros(3))``).
+    ``p._replace(gravity=np.zeros(3))``). "Joint ``i``'s frame" is the frame in which
+    joint ``i`` turns about z: Pinocchio's joint frame for a revolute-z joint, and
+    that frame turned so that its z axis is the joint axis for any other (see the
+    module notes).
 
     Attributes
     ----------
@@ -145,14 +154,18 @@ class DynamicsParams(NamedTuple):
         viscous: np.ndarray | None = None,
         coulomb: np.ndarray | None = None,
     ) -> DynamicsParams:
-        """Extract the parameters of a serial revolute-z chain from a Pinocchio model.
+        """Extract the parameters of a serial revolute chain from a Pinocchio model.
 
         Parameters
         ----------
         model : pinocchio.Model
-            A serial chain (joint ``i`` is the child of joint ``i - 1``) of
-            ``JointModelRZ`` joints, e.g. built from a URDF whose joint axes are the
-            z axes of their frames. ``model.armature`` becomes ``armature`` and
+            A serial chain (joint ``i`` is the child of joint ``i - 1``) of revolute
+            joints: ``JointModelRZ``, ``JointModelRX``, ``JointModelRY`` or
+            ``JointModelRevoluteUnaligned`` (e.g. from a URDF). A joint about an axis
+            other than its frame's z is turned to one about z (module notes): by an
+            exact permutation of axes for ``RX`` and ``RY``, by an orthonormal basis
+            with the axis as its z for ``RevoluteUnaligned``; revolute-z joints are
+            copied unchanged. ``model.armature`` becomes ``armature`` and
             ``model.gravity.linear`` becomes ``gravity``.
         viscous : array_like of shape (n,), optional
             Viscous friction coefficients, N m s/rad; zero when omitted.
@@ -168,13 +181,13 @@ class DynamicsParams(NamedTuple):
         Raises
         ------
         robofdc.errors.ConfigError
-            For joints other than revolute-z, a tree that is not a serial chain, more
-            than :data:`MAX_JOINTS` joints, or friction arrays of the wrong shape or
-            with non-finite values.
+            For joints that are not revolute with one coordinate, a tree that is not a
+            serial chain, more than :data:`MAX_JOINTS` joints, or friction arrays of the
+            wrong shape or with non-finite values.
         """
         n = int(model.nv)
         if model.njoints != n + 1 or model.nq != n:
-            raise bad("model", "one 1-dof revolute-z joint per degree of freedom",
+            raise bad("model", "one 1-dof revolute joint per degree of freedom",
                       f"njoints={model.njoints}, nq={model.nq}, nv={n}")
         if not 1 <= n <= MAX_JOINTS:
             raise bad("model.nv", f"1 to {MAX_JOINTS} joints", n)
@@ -183,20 +196,27 @@ class DynamicsParams(NamedTuple):
         mass = np.empty(n)
         com = np.empty((n, 3))
         inertia = np.empty((n, 3, 3))
+        parent_turn = None
         for i in range(n):
-            joint = model.joints[i + 1]
-            if joint.shortname() != "JointModelRZ":
-                raise bad(f"model.joints[{i + 1}]", "JointModelRZ", joint.shortname())
+            turn = _axis_turn(model.joints[i + 1], i + 1)
             if model.parents[i + 1] != i:
                 raise bad(f"model.parents[{i + 1}]", f"{i} (a serial chain)",
                           int(model.parents[i + 1]))
             placement = model.jointPlacements[i + 1]
-            rot[i] = placement.rotation
-            pos[i] = placement.translation
+            r, t = placement.rotation, placement.translation
             body = model.inertias[i + 1]
+            c, inertia_c = body.lever, body.inertia
+            if parent_turn is not None:  # the parent's frame is turned: A_p^T X
+                r, t = parent_turn.T @ r, parent_turn.T @ t
+            if turn is not None:  # this joint's frame is turned: X A, body in A^T
+                r = r @ turn
+                c, inertia_c = turn.T @ c, turn.T @ inertia_c @ turn
+            rot[i] = r
+            pos[i] = t
             mass[i] = body.mass
-            com[i] = body.lever
-            inertia[i] = body.inertia
+            com[i] = c
+            inertia[i] = inertia_c
+            parent_turn = turn
         inertia = 0.5 * (inertia + inertia.transpose(0, 2, 1))
         if model.gravity.angular.any():
             raise bad("model.gravity.angular", "zero", model.gravity.angular.tolist())
@@ -214,6 +234,36 @@ class DynamicsParams(NamedTuple):
             coulomb_neg=c(coulomb[:, 1].copy()),
             gravity=c(np.asarray(model.gravity.linear, dtype=float).copy()),
         )
+
+
+#: Revolute joint models the kernels take, each with the constant rotation ``A`` that
+#: turns its frame so that z is its axis (``A z = axis``); None: already about z.
+#: Cyclic permutations of the axes, so that turning loses no bit.
+_AXIS_TURNS = {
+    "JointModelRZ": None,
+    "JointModelRX": np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]),
+    "JointModelRY": np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]),
+}
+
+
+def _axis_turn(joint: object, index: int) -> np.ndarray | None:
+    """``A`` of :data:`_AXIS_TURNS` for a Pinocchio joint model; for
+    ``JointModelRevoluteUnaligned`` an orthonormal basis ``(x, y, axis)``."""
+    kind = joint.shortname()
+    if kind in _AXIS_TURNS:
+        return _AXIS_TURNS[kind]
+    if kind != "JointModelRevoluteUnaligned":
+        raise bad(f"model.joints[{index}]", "JointModelRZ, JointModelRX, JointModelRY or "
+                  "JointModelRevoluteUnaligned (a revolute joint)", kind)
+    z = np.asarray(getattr(joint, "extract", lambda: joint)().axis, dtype=float)
+    # Pinocchio takes the axis to be a unit vector (and turns by |axis| q if not)
+    if not abs(float(np.linalg.norm(z)) - 1.0) <= 1e-12:
+        raise bad(f"model.joints[{index}].axis", "a unit vector", z.tolist())
+    # x: the world axis farthest from z, made orthogonal to it; y = z x x
+    helper = np.eye(3)[int(np.argmin(np.abs(z)))]
+    x = helper - (helper @ z) * z
+    x /= np.linalg.norm(x)
+    return np.stack([x, np.cross(z, x), z], axis=1)
 
 
 # Public single-robot kernels run without Numba's reference counting (``_nrt=False``):
