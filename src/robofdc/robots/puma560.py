@@ -18,7 +18,8 @@ from __future__ import annotations
 
 from math import pi
 
-from robofdc.robots.model import RobotModel, from_standard_dh
+from robofdc.robots.dh import from_standard_dh
+from robofdc.robots.model import RobotModel
 
 __all__ = ["puma560"]
 
