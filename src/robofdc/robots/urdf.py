@@ -14,11 +14,11 @@ What a URDF gives the :class:`~robofdc.robots.RobotModel`:
   symmetric Coulomb friction from ``<dynamics friction>`` (N m), the two terms
   Pinocchio reads (``Model.damping``, ``Model.friction``). Where the file states
   none, friction is **zero** (and ``RobotModel.friction`` is False where every term
-  is zero): friction is a property of one robot's drives, not of its geometry, and
-  a value made up here (a fraction of the torque limit, say) would be a fault-free
-  disturbance that no one measured, on the very signal the observers must tell
-  faults from. Where measured values exist, build a
-  :class:`~robofdc.robots.RobotModel` from ``robot.pin_model`` with them.
+  is zero). Friction is a property of each robot's drives, not of its geometry,
+  and it is what the observers must tell faults from: a value invented here (a
+  fraction of the torque limit, say) would put an unmeasured disturbance into every
+  plant. Where measured values exist, build a :class:`~robofdc.robots.RobotModel`
+  from ``robot.pin_model`` with them.
 - **Motor inertia**: ``Model.armature`` as the parser leaves it. URDF has no element
   for it, so it is **zero** (``motor_inertia=False``) unless the model carries one.
 - **Gravity**: Pinocchio's default, ``(0, 0, -9.81)`` m/s^2 along the base z axis.
@@ -252,7 +252,8 @@ def _check_chain(model: pin.Model, where: str) -> None:
 def _parse(path: Path) -> tuple[pin.Model | None, str]:
     """Pinocchio's model of a URDF file (None if it fails) and what its parser wrote
     to file descriptor 2: urdfdom prints its errors there, over several lines, and
-    the caller reports them in one."""
+    the caller reports them in one (or, for a model that was built, passes them on).
+    Whatever another thread writes there meanwhile is collected with them."""
     sys.stderr.flush()
     saved = os.dup(2)
     with tempfile.TemporaryFile() as tmp:
