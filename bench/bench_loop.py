@@ -1,7 +1,9 @@
 """Closed-loop throughput: robofdc's batched loop vs the naive loops a user would write.
 
 robofdc: plant (full PUMA 560, RK4 per 1 ms period) + computed-torque PID on the
-nominal model, numba-batched. Naive baselines, one robot, 1 kHz, same control law
+nominal model, numba-batched; and the same loop on the seven-joint Franka Panda
+(``robofdc.robots.load("panda")``, its URDF's damping as friction) in the same run,
+``panda_batch_steps_per_s`` beside ``batch_steps_per_s``. Naive baselines, one robot, 1 kHz, same control law
 structure (one inverse-dynamics call for computed torque + one forward-dynamics call,
 semi-implicit Euler): roboticstoolbox (``rne`` + ``accel``) and Pinocchio
 (``rnea`` + ``aba``). The naive loops do *less* work per step (Euler, 1 forward
@@ -24,26 +26,66 @@ def _median_rate(fn, steps: int, repeats: int) -> float:
     return float(np.median(rates))
 
 
-def robofdc_rate(n_runs: int, n_steps: int, repeats: int) -> float:
+class PandaReference:
+    """Sinusoids about the Panda's ``default`` pose of its SRDF (rad), inside its limits;
+    the PUMA reference's frequencies and one more. ``evaluate`` as
+    :meth:`robofdc.trajectory.SinusoidTrajectory.evaluate`, for seven joints."""
+
+    offset = np.array([0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398])
+    amplitude = np.array([0.5, 0.35, 0.35, 0.5, 0.35, 0.5, 0.5])
+    frequency_hz = np.array([0.25, 0.20, 0.30, 0.35, 0.40, 0.45, 0.50])
+
+    def evaluate(self, t):
+        from robofdc.trajectory import Reference
+        w = 2.0 * np.pi * self.frequency_hz
+        arg = w * np.asarray(t, dtype=float)[..., None]
+        s, c = np.sin(arg), np.cos(arg)
+        return Reference(self.offset + self.amplitude * s, self.amplitude * w * c,
+                         -self.amplitude * w * w * s)
+
+
+def robofdc_rate(n_runs: int, n_steps: int, repeats: int, robot: str = "puma560") -> float:
+    """Robot-steps/s of the batched closed loop of ``robot`` (``"puma560"``, ``"panda"``)."""
+    return _median_rate(_closed_loop(robot, n_runs, n_steps), n_runs * n_steps, repeats)
+
+
+def interleaved_rates(robots, n_runs: int, n_steps: int, repeats: int) -> dict:
+    """:func:`robofdc_rate` of several robots, their repeats taken in turn, so that each
+    median sees the same load of the machine."""
+    loops = {robot: _closed_loop(robot, n_runs, n_steps) for robot in robots}
+    rates = {robot: [] for robot in robots}
+    for _ in range(repeats):
+        for robot, go in loops.items():
+            rates[robot].append(_median_rate(go, n_runs * n_steps, 1))
+    return {robot: float(np.median(r)) for robot, r in rates.items()}
+
+
+def _closed_loop(robot: str, n_runs: int, n_steps: int):
+    """The timed call of the batched closed loop of ``robot``, compiled."""
     from robofdc.control import ComputedTorquePID
     from robofdc.faults import FaultBatch, FaultSpec
-    from robofdc.robots import puma560
+    from robofdc.robots import load
     from robofdc.scenario import Scenario
     from robofdc.sim import simulate
 
     s = Scenario()
-    plant = puma560()
+    plant = load(robot)
+    n = plant.n_joints
     ctl = ComputedTorquePID(s.model.apply(plant))
-    faults = FaultBatch.from_specs([FaultSpec("actuator", joint=2, onset_s=0.1)] * n_runs)
+    trajectory = s.trajectory if robot == "puma560" else PandaReference()
+    # the scenario's noise on every joint
+    position_std = np.full(n, s.noise.position_std[0])
+    torque_std = np.full(n, s.noise.torque_std[0])
+    faults = FaultBatch.from_specs([FaultSpec("actuator", joint=2, onset_s=0.1)] * n_runs, n)
 
     def go():
-        simulate(plant, ctl, s.trajectory, faults, dt=1e-3, n_steps=n_steps, seed=0,
-                 position_std=s.noise.position_std, torque_std=s.noise.torque_std)
+        simulate(plant, ctl, trajectory, faults, dt=1e-3, n_steps=n_steps, seed=0,
+                 position_std=position_std, torque_std=torque_std)
 
-    simulate(plant, ctl, s.trajectory, FaultBatch.from_specs([FaultSpec("none")]), dt=1e-3,
-             n_steps=4, seed=0, position_std=s.noise.position_std,
-             torque_std=s.noise.torque_std)  # compile the kernels outside the timing
-    return _median_rate(go, n_runs * n_steps, repeats)
+    simulate(plant, ctl, trajectory, FaultBatch.from_specs([FaultSpec("none")], n), dt=1e-3,
+             n_steps=4, seed=0, position_std=position_std,
+             torque_std=torque_std)  # compile the kernels outside the timing
+    return go
 
 
 def naive_rtb_rate(n_steps: int, repeats: int) -> float:
@@ -92,7 +134,10 @@ def run(report: dict, quick: bool = False) -> dict:
     single_steps = 1000 if quick else 5000
     r = 3 if quick else 5
     report["batch_runs"] = n_batch
-    report["batch_steps_per_s"] = robofdc_rate(n_batch, batch_steps, r)
+    rates = interleaved_rates(("puma560", "panda"), n_batch, batch_steps, r)
+    report["batch_steps_per_s"] = rates["puma560"]
+    report["panda_batch_steps_per_s"] = rates["panda"]
+    report["panda_vs_puma_batch"] = report["panda_batch_steps_per_s"] / report["batch_steps_per_s"]
     report["single_steps_per_s"] = robofdc_rate(1, single_steps, r)
     report["rtb_naive_steps_per_s"] = naive_rtb_rate(100 if quick else 300, 3)
     report["pinocchio_naive_steps_per_s"] = naive_pinocchio_rate(2000 if quick else 10000, r)
@@ -100,9 +145,10 @@ def run(report: dict, quick: bool = False) -> dict:
     report["single_vs_rtb"] = report["single_steps_per_s"] / report["rtb_naive_steps_per_s"]
     report["batch_vs_pinocchio"] = report["batch_steps_per_s"] / report["pinocchio_naive_steps_per_s"]
     report["single_vs_pinocchio"] = report["single_steps_per_s"] / report["pinocchio_naive_steps_per_s"]
-    for k in ("batch_steps_per_s", "single_steps_per_s", "rtb_naive_steps_per_s",
-              "pinocchio_naive_steps_per_s"):
+    for k in ("batch_steps_per_s", "panda_batch_steps_per_s", "single_steps_per_s",
+              "rtb_naive_steps_per_s", "pinocchio_naive_steps_per_s"):
         print(f"  {k:<30} {report[k]:>14,.0f} robot-steps/s")
-    for k in ("batch_vs_rtb", "single_vs_rtb", "batch_vs_pinocchio", "single_vs_pinocchio"):
+    for k in ("panda_vs_puma_batch", "batch_vs_rtb", "single_vs_rtb", "batch_vs_pinocchio",
+              "single_vs_pinocchio"):
         print(f"  {k:<30} {report[k]:>14.1f} x")
     return report

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import platform
 import sys
 import time
@@ -37,7 +38,10 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=HERE / "results.json")
     args = ap.parse_args(argv)
     report: dict = {"machine": {"python": platform.python_version(), "cpu": platform.processor(),
-                                "platform": platform.platform()},
+                                "platform": platform.platform(),
+                                # other work on the machine, as uptime reports it
+                                "load_avg_1_5_15_min_at_start": list(os.getloadavg()),
+                                "cpus": os.cpu_count()},
                     "quick": bool(args.quick)}
     for name in args.only or SUITES:
         try:
@@ -50,6 +54,7 @@ def main(argv=None) -> int:
         kwargs = {"quick": True} if args.quick and "quick" in mod.run.__code__.co_varnames else {}
         report = mod.run(report, **kwargs)
         print(f"[{name}] done in {time.perf_counter() - t0:.1f} s")
+    report["machine"]["load_avg_1_5_15_min_at_end"] = list(os.getloadavg())
     if args.out.exists():
         old = json.loads(args.out.read_text())
         old.update(report)
