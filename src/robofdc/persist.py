@@ -61,10 +61,13 @@ MAX_MODEL_BYTES = 256 * 2**20
 #: the campaign's stored classifiers share this one list.
 TRUSTED_TYPES: tuple[str, ...] = (
     "robofdc.classify.LogEnergy",
+    "robofdc.classify.NystroemSVC",
     "sklearn.pipeline.Pipeline",
     "sklearn.preprocessing._data.StandardScaler",
     "sklearn.multiclass.OneVsOneClassifier",
     "sklearn.svm._classes.LinearSVC",
+    # the Gaussian SVM of files written before robofdc.classify.NystroemSVC: one
+    # Nystroem -> LinearSVC pipeline per binary machine
     "sklearn.kernel_approximation.Nystroem",
 )
 
@@ -258,10 +261,11 @@ def _is_svm_pipeline(clf: Any) -> bool:
     from sklearn.pipeline import Pipeline
     from sklearn.preprocessing import StandardScaler
 
-    from robofdc.classify import LogEnergy
+    from robofdc.classify import LogEnergy, NystroemSVC
     steps = getattr(clf, "steps", None)
     return (type(clf) is Pipeline and isinstance(steps, list) and len(steps) == 3
-            and [type(s[1]) for s in steps] == [LogEnergy, StandardScaler, OneVsOneClassifier])
+            and [type(s[1]) for s in steps[:2]] == [LogEnergy, StandardScaler]
+            and type(steps[2][1]) in (OneVsOneClassifier, NystroemSVC))
 
 
 def _load_npz(data: bytes) -> dict[str, np.ndarray]:
@@ -372,7 +376,7 @@ def load_model(path: str | Path) -> DiagnosisModel:
         classes = getattr(clf, "classes_", None)
         if not _is_svm_pipeline(clf):
             raise _refuse(p, f"classifier {n} is not LogEnergy -> StandardScaler -> "
-                          "OneVsOneClassifier")
+                          "OneVsOneClassifier or NystroemSVC")
         if (getattr(clf, "n_features_in_", None) != n_feat or classes is None
                 or len(classes) > len(manifest["classes"])
                 or not np.all(np.isin(classes, np.arange(len(manifest["classes"]))))):

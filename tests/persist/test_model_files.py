@@ -239,8 +239,8 @@ def test_cli_refuses_a_bad_model_with_one_line_and_exit_2(trained, tmp_path, cap
 
 
 def test_gaussian_kernel_pipeline_round_trips(trained, tmp_path):
-    """The Nystroem variant (rbf) is stored and loaded with the same trusted types."""
-    from robofdc.classify import make_svm
+    """The Gaussian SVM (NystroemSVC) is stored and loaded with the trusted types."""
+    from robofdc.classify import NystroemSVC, make_svm
     data, model = trained["data"], trained["model"]
     X = {n: f.astype(float) for n, f in data.features.items()}
     rbf = {n: make_svm("rbf", n_components=20, seed=0).fit(X[n], data.label) for n in X}
@@ -249,4 +249,31 @@ def test_gaussian_kernel_pipeline_round_trips(trained, tmp_path):
     loaded = load_model(save_model(m, tmp_path / "rbf.rfdc"))
     assert loaded.manifest["kernel"] == "rbf"
     for n in X:
+        a, b = rbf[n].named_steps["svm"], loaded.classifiers[n].named_steps["svm"]
+        assert type(b) is NystroemSVC
+        for attr in ("landmarks_", "coef_", "intercept_", "pairs_", "classes_"):
+            np.testing.assert_array_equal(getattr(a, attr), getattr(b, attr))
         np.testing.assert_array_equal(loaded.classifiers[n].predict(X[n]), rbf[n].predict(X[n]))
+
+
+def test_per_machine_nystroem_files_still_load(trained, tmp_path):
+    """Gaussian SVMs of older files (one Nystroem -> LinearSVC pipeline per binary
+    machine inside OneVsOneClassifier) are still read."""
+    from sklearn.kernel_approximation import Nystroem
+    from sklearn.multiclass import OneVsOneClassifier
+    from sklearn.pipeline import Pipeline
+    from sklearn.preprocessing import StandardScaler
+    from sklearn.svm import LinearSVC
+
+    from robofdc.classify import LogEnergy
+    data, model = trained["data"], trained["model"]
+    X = {n: f.astype(float) for n, f in data.features.items()}
+    old = {n: Pipeline([("log", LogEnergy()), ("scale", StandardScaler()),
+                        ("svm", OneVsOneClassifier(Pipeline([
+                            ("nystroem", Nystroem(n_components=10, random_state=0)),
+                            ("svm", LinearSVC())])))]).fit(X[n], data.label) for n in X}
+    m = type(model)({**model.manifest, "kernel": "rbf"}, model.observers, old,
+                    model.reference, model.network)
+    loaded = load_model(save_model(m, tmp_path / "old.rfdc"))
+    for n in X:
+        np.testing.assert_array_equal(loaded.classifiers[n].predict(X[n]), old[n].predict(X[n]))
