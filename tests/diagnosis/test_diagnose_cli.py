@@ -111,6 +111,17 @@ def test_random_split_option(tiny_config, tmp_path):
     ([], "[diagnosis]\nbogus = 1\n", "diagnosis.bogus"),
     ([], "[diagnosis]\nlabels = \"straddle\"\n", "labels"),
     ([], "[diagnosis]\nmin_fault_s = -0.1\n", "min_fault_s"),
+    # Gaussian-kernel parameters
+    ([], "[diagnosis]\nrbf_gamma = -0.5\n", "diagnosis.rbf_gamma"),
+    ([], "[diagnosis]\nrbf_components = 0\n", "diagnosis.rbf_components"),
+    ([], "[diagnosis]\nrbf_components = 2.5\n", "diagnosis.rbf_components"),
+    ([], "[diagnosis]\nkernels = [\"poly\"]\n", "diagnosis.kernels"),
+    ([], "[diagnosis]\nkernels = []\n", "diagnosis.kernels"),
+    ([], "[diagnosis]\nkernels = [\"rbf\", \"rbf\"]\n", "diagnosis.kernels"),
+    ([], "[diagnosis]\nkernels = [\"rbf\"]\nloss = \"hinge\"\n", "loss"),
+    (["--kernel", "rbf"], "[diagnosis]\nloss = \"hinge\"\n", "loss"),
+    (["--kernel", "linear,poly"], "", "--kernel"),
+    (["--kernel", "rbf,rbf"], "", "--kernel"),
 ])
 def test_bad_inputs_one_line_exit_2_nothing_written(tmp_path, capsys, args, extra, match):
     out = tmp_path / "never"
@@ -123,6 +134,31 @@ def test_bad_inputs_one_line_exit_2_nothing_written(tmp_path, capsys, args, extr
     err = capsys.readouterr().err.strip()
     assert err.startswith("robofdc: error:") and match in err and "\n" not in err
     assert not out.exists()
+
+
+def test_linear_and_gaussian_kernels_side_by_side(tiny_config, tmp_path):
+    """``--kernel linear,rbf``: both SVMs per observer; the first stays the headline."""
+    out = tmp_path / "k"
+    cfg = tmp_path / "k.toml"
+    cfg.write_text(TINY.replace('baselines = ["cart", "knn"]', "baselines = []")
+                   + "figures = false\nsave_dataset = false\nrbf_components = 50\n")
+    assert main(["diagnose", "--config", str(cfg), "--samples", "2000", "--kernel",
+                 "linear,rbf", "--out", str(out)]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["kernel"] == "linear" and m["kernels"] == ["linear", "rbf"]
+    for o in m["observers"].values():
+        assert set(o["kernels"]) == {"linear", "rbf"}
+        assert o["accuracy"] == o["kernels"]["linear"]["accuracy"]
+        for k in o["kernels"].values():
+            assert np.asarray(k["confusion"]).sum() == m["dataset"]["test_samples"]
+            assert k["svm_fit_s"] > 0 and k["svm_fit_cpu_s"] > 0 and k["svm_converged"]
+    table = (out / "table3.txt").read_text().splitlines()
+    assert "kernel" in table[1]
+    rows = [line.split() for line in table[2:]]
+    assert [r[:2] for r in rows[:2]] == [["normal", "linear"], ["normal", "rbf"]]
+    anhvso = m["observers"]["ANHVSO"]["kernels"]["rbf"]["accuracy"]["average"]
+    assert rows[-1][:2] == ["average", "rbf"] and rows[-1][-1] == f"{100 * anhvso:.1f}"
+    assert rows[-1][-2] == "98.7"  # the paper's ANHVSO beside each row
 
 
 def test_failure_mid_run_leaves_nothing(tiny_config, tmp_path, monkeypatch):

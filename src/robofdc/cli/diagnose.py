@@ -20,7 +20,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "(quick); 2000000 is paper scale")
     p.add_argument("--split", default="run", help="run (default: no run in both train and "
                    "test) | random (the paper's split)")
-    p.add_argument("--kernel", default="linear", help="SVM kernel: linear (default) | rbf")
+    p.add_argument("--kernel", default=None, help="SVM kernel: linear | rbf (Gaussian), or "
+                   "several separated by commas, the first the headline (default: "
+                   "[diagnosis] kernels, linear)")
     p.add_argument("--seed", type=int_arg("--seed"),
                    help="seed of every draw (default: [simulation] seed)")
     p.add_argument("--out", type=Path, default=Path("diagnose-out"),
@@ -41,11 +43,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from robofdc.classify import KERNELS
     from robofdc.config import load_scenario
     from robofdc.errors import bad
-    from robofdc.diagnosis import (SPLITS, check_samples, check_time_base, config_schema,
-                                   format_table3)
+    from robofdc.diagnosis import (SPLITS, check_kernels, check_samples, check_time_base,
+                                   config_schema, format_table3)
     from robofdc.experiments.diagnose import run_diagnosis
     from robofdc.params import check_choice
 
@@ -56,7 +57,8 @@ def run(args: argparse.Namespace) -> int:
     if args.save_model is not None and args.save_model.is_dir():
         raise bad("--save-model", "a file path, not a directory", str(args.save_model))
     # Validate everything before the (long) computation.
-    kernel = check_choice("--kernel", args.kernel, KERNELS)
+    if args.kernel is not None:
+        check_kernels("--kernel", args.kernel)
     split = check_choice("--split", args.split, SPLITS)
     samples = check_samples(args.samples)
     if args.out.exists() and not args.out.is_dir():
@@ -64,12 +66,14 @@ def run(args: argparse.Namespace) -> int:
     overrides = {"simulation": {"seed": args.seed}}
     scenario, sections = load_scenario(args.config, overrides, config_schema())
     settings = sections["diagnosis"]
+    kernels = check_kernels("--kernel", settings.kernels if args.kernel is None else args.kernel,
+                            settings.loss)
     check_time_base(scenario, settings)
 
     def say(msg: str) -> None:
         sys.stderr.write(f"diagnose: {msg}\n")
 
-    metrics = run_diagnosis(scenario, settings, samples=samples, split=split, kernel=kernel,
+    metrics = run_diagnosis(scenario, settings, samples=samples, split=split, kernel=kernels,
                             seed=scenario.simulation.seed, out_dir=args.out, progress=say,
                             gains=sections.get("observers"), model_path=args.save_model)
     print(format_table3(metrics))

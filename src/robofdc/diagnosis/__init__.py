@@ -31,13 +31,13 @@ from robofdc.diagnosis.evaluation import (PAPER_TABLE3, evaluate, format_table3,
 from robofdc.diagnosis.figures import plot_confusion, plot_energies, plot_residuals
 from robofdc.diagnosis.settings import (CONFIG_SECTIONS, LABELLINGS, OBSERVERS, PAPER_SAMPLES,
                                         QUICK_SAMPLES, SPLITS, DiagnosisSettings,
-                                        check_samples, check_time_base, config_schema,
-                                        config_toml)
+                                        check_kernels, check_samples, check_time_base,
+                                        config_schema, config_toml)
 
 __all__ = ["CONFIG_SECTIONS", "Dataset", "DiagnosisSettings", "FAULT_KINDS_ORDER",
            "LABELLINGS", "NORMAL_RUN_EVERY", "OBSERVERS", "ObserverFactory", "PAPER_SAMPLES",
            "PAPER_TABLE3", "QUICK_SAMPLES", "RunDesign", "SPLITS", "candidate_windows",
-           "check_samples", "check_time_base", "config_schema", "config_toml",
+           "check_kernels", "check_samples", "check_time_base", "config_schema", "config_toml",
            "dataset_columns", "dataset_metadata", "default_observers", "design_runs", "evaluate",
            "example_runs", "format_table3", "generate_dataset", "plot_confusion",
            "plot_energies", "plot_residuals", "read_dataset", "score_saved_dataset", "split_indices",

@@ -11,15 +11,15 @@ from __future__ import annotations
 
 import time
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from sklearn.exceptions import ConvergenceWarning
 
-from robofdc.classify import KERNELS, class_accuracy, confusion, make_baseline, make_svm
-from robofdc.diagnosis.settings import OBSERVERS, SPLITS, DiagnosisSettings
+from robofdc.classify import class_accuracy, confusion, make_baseline, make_svm
+from robofdc.diagnosis.settings import OBSERVERS, SPLITS, DiagnosisSettings, check_kernels
 from robofdc.errors import bad
 from robofdc.faults import CLASSES
 from robofdc.params import check_choice
@@ -112,22 +112,26 @@ def stratified_subset(y: np.ndarray, n: int, rng: np.random.Generator) -> np.nda
 
 
 def evaluate(features: Mapping[str, np.ndarray], label: np.ndarray, train: np.ndarray,
-             test: np.ndarray, settings: DiagnosisSettings, kernel: str, seed: int,
-             progress: Callable[[str], None] | None = None,
+             test: np.ndarray, settings: DiagnosisSettings, kernel: str | Sequence[str],
+             seed: int, progress: Callable[[str], None] | None = None,
              fitted: dict | None = None) -> dict[str, Any]:
-    """Train the SVM (and the baselines) per observer and score them on the test set.
+    """Train the SVM(s) (and the baselines) per observer and score them on the test set.
 
-    ``fitted``, when given, receives each observer's trained SVM pipeline by name.
+    ``kernel`` is one kernel or several (each gets its own SVM); the first is the
+    headline. ``fitted``, when given, receives each observer's trained SVM pipeline of
+    the first kernel by name.
 
     Returns
     -------
     dict
         ``{observer: {"accuracy": {class: fraction, "average": fraction},
-        "confusion": [[count]], "svm_fit_s": s, "svm_predict_s": s,
+        "confusion": [[count]], "svm_fit_s": s, "svm_fit_cpu_s": s, "svm_predict_s": s,
+        "svm_converged": bool, "kernels": {kernel: {the same six keys}},
         "baselines": {name: {"accuracy": ..., "confusion": ..., "train_samples": n,
-        "fit_s": s, "predict_s": s}}}}``
+        "fit_s": s, "predict_s": s}}}}``; the top-level SVM keys are the first
+        kernel's. CPU times are the process's (every thread), beside wall times.
     """
-    kernel = check_choice("--kernel", kernel, KERNELS)
+    kernels = check_kernels("--kernel", kernel, settings.loss)
     say = progress or (lambda msg: None)
     y_tr, y_te = label[train], label[test]
     sub = stratified_subset(y_tr, settings.baseline_train_samples,
@@ -135,27 +139,32 @@ def evaluate(features: Mapping[str, np.ndarray], label: np.ndarray, train: np.nd
     out: dict[str, Any] = {}
     for name, X in features.items():
         X_tr, X_te = X[train].astype(float), X[test].astype(float)
-        model = make_svm(kernel, C=settings.C, loss=settings.loss,
-                         n_components=settings.rbf_components,
-                         gamma=settings.rbf_gamma or None, seed=seed)
-        t = time.perf_counter()
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", ConvergenceWarning)
-            model.fit(X_tr, y_tr)
-        fit_s = time.perf_counter() - t
-        if fitted is not None:
-            fitted[name] = model
-        t = time.perf_counter()
-        pred = model.predict(X_te)
-        entry: dict[str, Any] = {
-            "accuracy": class_accuracy(y_te, pred),
-            "confusion": confusion(y_te, pred).tolist(),
-            "svm_fit_s": fit_s, "svm_predict_s": time.perf_counter() - t,
-            "svm_converged": not any(issubclass(w.category, ConvergenceWarning) for w in caught),
-            "baselines": {},
-        }
-        say(f"{name}: SVM ({kernel}) average accuracy {entry['accuracy']['average']:.4f} "
-            f"(fit {fit_s:.1f} s)")
+        per_kernel: dict[str, Any] = {}
+        for k in kernels:
+            model = make_svm(k, C=settings.C, loss=settings.loss,
+                             n_components=settings.rbf_components,
+                             gamma=settings.rbf_gamma or None, seed=seed)
+            t, cpu = time.perf_counter(), time.process_time()
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", ConvergenceWarning)
+                model.fit(X_tr, y_tr)
+            fit_s, fit_cpu = time.perf_counter() - t, time.process_time() - cpu
+            if fitted is not None and k == kernels[0]:
+                fitted[name] = model
+            t = time.perf_counter()
+            pred = model.predict(X_te)
+            per_kernel[k] = {
+                "accuracy": class_accuracy(y_te, pred),
+                "confusion": confusion(y_te, pred).tolist(),
+                "svm_fit_s": fit_s, "svm_fit_cpu_s": fit_cpu,
+                "svm_predict_s": time.perf_counter() - t,
+                "svm_converged": not any(issubclass(w.category, ConvergenceWarning)
+                                         for w in caught),
+            }
+            say(f"{name}: SVM ({k}) average accuracy "
+                f"{per_kernel[k]['accuracy']['average']:.4f} (fit {fit_s:.1f} s)")
+        entry: dict[str, Any] = {**per_kernel[kernels[0]], "kernels": per_kernel,
+                                 "baselines": {}}
         for b in settings.baselines:
             est = make_baseline(b, seed=seed, knn_neighbors=settings.knn_neighbors)
             t = time.perf_counter()
@@ -174,7 +183,7 @@ def evaluate(features: Mapping[str, np.ndarray], label: np.ndarray, train: np.nd
 # --- reporting ------------------------------------------------------------------------
 
 def score_saved_dataset(path: str | Path, settings: DiagnosisSettings, split: str,
-                        kernel: str, seed: int) -> dict[str, Any]:
+                        kernel: str | Sequence[str], seed: int) -> dict[str, Any]:
     """Split a saved ``dataset.parquet`` anew and score it (:func:`evaluate`).
 
     The class of each run is the largest label among its samples (a fault run's
@@ -183,16 +192,18 @@ def score_saved_dataset(path: str | Path, settings: DiagnosisSettings, split: st
     Returns
     -------
     dict
-        ``split``, ``kernel``, ``train_samples``, ``test_samples``, ``runs_in_both``
-        and ``observers`` (as :func:`evaluate`).
+        ``split``, ``kernel`` (the first), ``kernels``, ``train_samples``,
+        ``test_samples``, ``runs_in_both`` and ``observers`` (as :func:`evaluate`).
     """
     from robofdc.diagnosis.dataset import read_dataset
     feats, label, run = read_dataset(path)
     run_class = np.zeros(int(run.max()) + 1, dtype=np.int8)
     np.maximum.at(run_class, run, label)
     train, test = split_indices(label, run, run_class, split, settings.test_fraction, seed)
-    res = evaluate(feats, label, train, test, settings, kernel, seed)
-    return {"split": split, "kernel": kernel, "train_samples": int(train.size),
+    kernels = check_kernels("--kernel", kernel, settings.loss)
+    res = evaluate(feats, label, train, test, settings, kernels, seed)
+    return {"split": split, "kernel": kernels[0], "kernels": list(kernels),
+            "train_samples": int(train.size),
             "test_samples": int(test.size),
             "runs_in_both": int(np.intersect1d(np.unique(run[train]),
                                                np.unique(run[test])).size),
@@ -238,19 +249,29 @@ def split_summary(data, train: np.ndarray, test: np.ndarray,
 
 
 def format_table3(metrics: Mapping[str, Any]) -> str:
-    """Paper Table 3 beside ours (SVM per observer, per-class accuracy, %)."""
+    """Paper Table 3 beside ours (SVM per observer, per-class accuracy, %).
+
+    With several kernels (``metrics["kernels"]``) each class has one row per kernel,
+    each beside the paper's value.
+    """
     obs = metrics["observers"]
     cols = [n for n in OBSERVERS if n in obs] + [n for n in obs if n not in OBSERVERS]
+    kernels = list(metrics.get("kernels") or [metrics["kernel"]])
+    several = len(kernels) > 1
     rows = list(CLASSES) + ["average"]
-    head = f"{'class':<16}" + "".join(f"{n + ' paper':>14}{n + ' ours':>13}" for n in cols)
-    lines = [f"Table 3: SVM ({metrics['kernel']}) per-class accuracy, % "
+    head = (f"{'class':<16}" + (f"{'kernel':<8}" if several else "")
+            + "".join(f"{n + ' paper':>14}{n + ' ours':>13}" for n in cols))
+    lines = [f"Table 3: SVM ({', '.join(kernels)}) per-class accuracy, % "
              f"(split by {metrics['split']}, {metrics['samples']} samples, "
              f"{metrics['dataset']['test_samples']} test)", head]
     for r in rows:
-        cells = []
-        for n in cols:
-            p = PAPER_TABLE3.get(n, {}).get(r)
-            cells.append(f"{'-' if p is None else f'{p:.1f}':>14}")
-            cells.append(f"{100 * obs[n]['accuracy'][r]:>13.1f}")
-        lines.append(f"{r:<16}" + "".join(cells))
+        for k in kernels:
+            cells = []
+            for n in cols:
+                p = PAPER_TABLE3.get(n, {}).get(r)
+                acc = obs[n]["kernels"][k]["accuracy"] if several else obs[n]["accuracy"]
+                cells.append(f"{'-' if p is None else f'{p:.1f}':>14}")
+                cells.append(f"{100 * acc[r]:>13.1f}")
+            lead = f"{r:<16}" + (f"{k:<8}" if several else "")
+            lines.append(lead + "".join(cells))
     return "\n".join(lines)

@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from robofdc.classify import BASELINES, LOSSES
+from robofdc.classify import BASELINES, KERNELS, LOSSES
 from robofdc.config import SCENARIO_SECTIONS, to_toml
 from robofdc.errors import bad
 from robofdc.faults import CLASSES
@@ -59,7 +59,12 @@ class DiagnosisSettings:
     test_fraction: float = param(0.25, "-", "share of the samples in the test set (paper: 0.25)")
     C: float = param(1.0, "-", "SVM slack penalty (Eq. 25)")
     loss: str = param("squared_hinge", "-", "SVM slack loss: squared_hinge (L2, fast) | hinge (L1, Eq. 25)")
-    rbf_components: int = param(200, "-", "Nystroem landmarks per binary Gaussian SVM")
+    kernels: tuple[str, ...] = param(("linear",), "-", "SVM kernels trained and scored, in "
+                                     "order: linear | rbf (Gaussian); the first is the "
+                                     "headline of Table 3, Fig. 7 and the saved model; "
+                                     "--kernel overrides")
+    rbf_components: int = param(200, "-", "Nystroem landmarks of the Gaussian SVM (one map "
+                                "shared by its six binary machines)")
     rbf_gamma: float = param(0.0, "-", "Gaussian width on standardised log energies; 0 = 1/12")
     baselines: tuple[str, ...] = param(("knn", "cart", "mlp"), "-",
                                        "baseline classifiers: knn | cart | mlp (empty: none)")
@@ -98,6 +103,7 @@ class DiagnosisSettings:
                                                     low=0.0, low_open=True, high=0.9))
         set_field(self, "C", check_real("C", self.C, low=0.0, low_open=True, high=1e6))
         set_field(self, "loss", check_choice("loss", self.loss, LOSSES))
+        set_field(self, "kernels", check_kernels("kernels", self.kernels, self.loss))
         set_field(self, "rbf_components", check_int("rbf_components", self.rbf_components,
                                                     low=1, high=100_000))
         set_field(self, "rbf_gamma", check_real("rbf_gamma", self.rbf_gamma, low=0.0))
@@ -134,6 +140,23 @@ class DiagnosisSettings:
             return n_steps
         window = self.ticks(rate_hz)[0]
         return min(n_steps, int(math.ceil(self.onset_max_s * rate_hz - 1e-9)) + window + 1)
+
+
+def check_kernels(name: str, kernels: Any, loss: str = "squared_hinge") -> tuple[str, ...]:
+    """SVM kernels to evaluate: a non-empty list of distinct names of
+    :data:`~robofdc.classify.KERNELS` (a string is one kernel, a comma-separated string
+    several); ``rbf`` needs the squared hinge ``loss``."""
+    if isinstance(kernels, str):
+        kernels = [k.strip() for k in kernels.split(",")]
+    if not isinstance(kernels, (list, tuple)) or len(kernels) == 0:
+        raise bad(name, f"a non-empty list of {' | '.join(KERNELS)}", kernels)
+    out = tuple(check_choice(name, k, KERNELS) for k in kernels)
+    if len(set(out)) != len(out):
+        raise bad(name, "each kernel once", list(kernels))
+    if "rbf" in out and loss != "squared_hinge":
+        raise bad("loss", "squared_hinge with the rbf kernel (its Newton solver needs a "
+                  "differentiable loss)", loss)
+    return out
 
 
 #: Sections this module adds to the configuration schema.

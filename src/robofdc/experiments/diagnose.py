@@ -10,20 +10,19 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from robofdc import __version__
-from robofdc.classify import KERNELS
 from robofdc.config import as_dict
 from robofdc.diagnosis import (PAPER_TABLE3, QUICK_SAMPLES, SPLITS, Dataset, DiagnosisSettings,
-                               ObserverFactory, check_samples, check_time_base, config_toml,
-                               dataset_columns, dataset_metadata, evaluate, format_table3,
-                               generate_dataset, plot_confusion, plot_energies, plot_residuals,
-                               split_indices, split_summary)
+                               ObserverFactory, check_kernels, check_samples, check_time_base,
+                               config_toml, dataset_columns, dataset_metadata, evaluate,
+                               format_table3, generate_dataset, plot_confusion, plot_energies,
+                               plot_residuals, split_indices, split_summary)
 from robofdc.errors import bad
 from robofdc.faults import CLASSES
 from robofdc.features import FEATURE_NAMES
@@ -34,7 +33,7 @@ from robofdc.scenario import Scenario
 
 
 def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: int = QUICK_SAMPLES,
-                  split: str = "run", kernel: str = "linear", seed: int = 0,
+                  split: str = "run", kernel: str | Sequence[str] | None = None, seed: int = 0,
                   out_dir: str | Path | None = None, progress: Callable[[str], None] | None = None,
                   observer_factory: ObserverFactory | None = None, gains=None,
                   model_path: str | Path | None = None) -> dict:
@@ -49,7 +48,10 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
         Total samples (windows), a multiple of 4; 2,000,000 is paper scale.
     split : {"run", "random"}
         Train/test split (see :func:`robofdc.diagnosis.split_indices`).
-    kernel : {"linear", "rbf"}
+    kernel : {"linear", "rbf"} or a list of them, optional
+        SVM kernel(s) trained and scored; default ``settings.kernels``. The first is
+        the headline (``metrics["observers"][name]["accuracy"]``, Fig. 7, the saved
+        model); every kernel's scores are under ``["kernels"][kernel]``.
     seed : int
     out_dir : path, optional
         Where ``metrics.json``, ``table3.txt``, ``dataset.parquet`` and the figures go;
@@ -72,7 +74,8 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
         ``metrics["provenance"]`` as :func:`robofdc.provenance.provenance`.
     """
     split = check_choice("--split", split, SPLITS)
-    kernel = check_choice("--kernel", kernel, KERNELS)
+    kernels = check_kernels("--kernel", settings.kernels if kernel is None else kernel,
+                            settings.loss)
     samples = check_samples(samples)
     seed = check_int("--seed", seed, low=0, high=2**63 - 1)
     check_time_base(scenario, settings)
@@ -82,8 +85,8 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
     train, test = split_indices(data.label, data.run, data.design.run_class, split,
                                 settings.test_fraction, seed)
     t, fitted = time.perf_counter(), {}
-    results = evaluate(data.features, data.label, train, test, settings, kernel, seed, progress,
-                       fitted=fitted)
+    results = evaluate(data.features, data.label, train, test, settings, kernels, seed,
+                       progress, fitted=fitted)
     timings = {**data.timings, "classify_s": time.perf_counter() - t}
     toml = config_toml(scenario, settings, gains)
     model_blob = None
@@ -91,10 +94,11 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
         from robofdc.persist import model_from_training, model_to_bytes
         model_blob = model_to_bytes(model_from_training(
             scenario, settings, data.observers, fitted, data.features, data.label, train,
-            kernel, toml))
+            kernels[0], toml))
     metrics: dict[str, Any] = {
         "robofdc_version": __version__,
-        "samples": samples, "split": split, "kernel": kernel, "seed": seed,
+        "samples": samples, "split": split, "kernel": kernels[0], "kernels": list(kernels),
+        "seed": seed,
         "classes": list(CLASSES), "features": list(FEATURE_NAMES),
         "dataset": split_summary(data, train, test, settings),
         "observers": results,

@@ -89,8 +89,9 @@ class ScalePlan:
         Diagnosis samples (windows) in all, a multiple of 4 (paper: 2,000,000).
     split : {"run", "random"}
         Split of the headline Table 3 (the other split is scored too, SVM only).
-    kernel : {"linear", "rbf"}
-        SVM kernel.
+    kernel : {"linear", "rbf"} or None
+        SVM kernel; None (default): ``[diagnosis] kernels`` (every kernel there is
+        scored in Table 3; the other split scores the first).
     other_split : bool
         Also score the data set with the other split.
     control_duration_s : float or None
@@ -107,7 +108,7 @@ class ScalePlan:
     name: str
     samples: int
     split: str = "run"
-    kernel: str = "linear"
+    kernel: str | None = None
     other_split: bool = True
     control_duration_s: float | None = None
     detection_joints: tuple[int, ...] | None = None
@@ -297,7 +298,7 @@ def _score_other_split(dataset: Path, settings, plan: ScalePlan, seed: int,
         return {"split": split, "skipped": "no dataset.parquet ([diagnosis] save_dataset = false)"}
     prog.say(f"diagnosis: scoring the same data set with the {split} split (SVM only)")
     quiet = dataclasses.replace(settings, baselines=())
-    return score_saved_dataset(dataset, quiet, split, plan.kernel, seed)
+    return score_saved_dataset(dataset, quiet, split, plan.kernel or settings.kernels[0], seed)
 
 
 def _stage_control(scenario, sections, plan: ScalePlan, seed: int, network, work: Path,

@@ -107,8 +107,11 @@ def _section_table3(metrics: Mapping[str, Any]) -> str:
     obs = diag["observers"]
     names = [n for n in ("ANHVSO", "NHVSO", "HVSO", "VSO") if n in obs]
     names += [n for n in obs if n not in names]
-    head = ['class']
-    cls = ["l"]
+    # several kernels: one row per class and kernel, each beside the paper
+    kernels = list(diag.get("kernels") or [diag.get("kernel")])
+    several = len(kernels) > 1
+    head = ['class'] + (["kernel"] if several else [])
+    cls = ["l"] + (["l"] if several else [])
     for n in names:
         if n in paper.TABLE3:
             head += [f'{_e(n)} paper <span class="badge">quoted</span>', f"{_e(n)} ours",
@@ -119,20 +122,25 @@ def _section_table3(metrics: Mapping[str, Any]) -> str:
             cls += [""]
     rows = []
     for r in paper.ROWS:
-        row = [_td(_e(r), "l")]
-        for n in names:
-            ours = obs[n]["accuracy"].get(r)
-            if n in paper.TABLE3:
-                p = paper.TABLE3[n][r]
-                d = 100.0 * ours - p if ours is not None else None
-                row += [_td(f"{p:.1f}", "quoted"), _td(_pct(ours), "ours"),
-                        _td("-" if d is None else f"{d:+.1f}",
-                            "" if d is None else ("better" if d >= 0 else "worse"))]
-            else:
-                row += [_td(_pct(ours), "ours")]
-        rows.append(row)
+        for k in kernels:
+            row = [_td(_e(r), "l")] + ([_td(_e(k), "l")] if several else [])
+            for n in names:
+                acc = obs[n]["kernels"][k]["accuracy"] if several else obs[n]["accuracy"]
+                ours = acc.get(r)
+                if n in paper.TABLE3:
+                    p = paper.TABLE3[n][r]
+                    d = 100.0 * ours - p if ours is not None else None
+                    row += [_td(f"{p:.1f}", "quoted"), _td(_pct(ours), "ours"),
+                            _td("-" if d is None else f"{d:+.1f}",
+                                "" if d is None else ("better" if d >= 0 else "worse"))]
+                else:
+                    row += [_td(_pct(ours), "ours")]
+            rows.append(row)
     ds = diag.get("dataset", {})
-    cap = (f"<p>SVM kernel <b>{_e(diag.get('kernel'))}</b>, split by <b>{_e(diag.get('split'))}</b>"
+    what = (f"SVM kernels <b>{_e(', '.join(kernels))}</b> (one row each; rbf: the Gaussian "
+            "kernel, Nystroem-approximated)" if several
+            else f"SVM kernel <b>{_e(diag.get('kernel'))}</b>")
+    cap = (f"<p>{what}, split by <b>{_e(diag.get('split'))}</b>"
            f", {_e(diag.get('samples'))} samples ({_e(ds.get('train_samples'))} train / "
            f"{_e(ds.get('test_samples'))} test, {_e(ds.get('runs'))} simulated runs, "
            f"{_e(ds.get('runs_in_both'))} runs in both sets; fault windows labelled "
@@ -153,11 +161,14 @@ def _section_table3(metrics: Mapping[str, Any]) -> str:
     # baselines
     bl_names = sorted({b for n in names for b in obs[n].get("baselines", {})})
     if bl_names:
-        head3 = ["observer", "SVM"] + [_e(b) for b in bl_names]
+        head3 = (["observer"] + ([f"SVM ({_e(k)})" for k in kernels] if several else ["SVM"])
+                 + [_e(b) for b in bl_names])
         rows3 = []
         for n in names:
             bl = obs[n].get("baselines", {})
-            rows3.append([_td(_e(n), "l"), _td(_pct(obs[n]["accuracy"]["average"]), "ours")] +
+            svm = ([obs[n]["kernels"][k]["accuracy"]["average"] for k in kernels] if several
+                   else [obs[n]["accuracy"]["average"]])
+            rows3.append([_td(_e(n), "l")] + [_td(_pct(a), "ours") for a in svm] +
                          [_td(_pct(bl[b]["accuracy"]["average"]) if b in bl else "-")
                           for b in bl_names])
         out += ("<h3>Baseline classifiers on the same features (average accuracy, %)</h3>"
