@@ -156,6 +156,34 @@ def test_table3_cells_ours_beside_the_paper(metrics, figure_files):
         assert rows[n][2][0] == f"{100 * obs[n]['baselines']['cart']['accuracy']['average']:.1f}"
 
 
+def test_table3_linear_and_gaussian_rows_side_by_side(metrics, figure_files):
+    """With ``kernels = ["linear", "rbf"]`` each class has a row per kernel, each beside
+    the paper; the baseline table gets one SVM column per kernel."""
+    import copy
+    m = copy.deepcopy(metrics)
+    diag = m["diagnosis"]
+    diag["kernels"] = ["linear", "rbf"]
+    for obs in diag["observers"].values():
+        rbf = {c: round(min(1.0, a + 0.05), 4) for c, a in obs["accuracy"].items()}
+        obs["kernels"] = {"linear": {"accuracy": obs["accuracy"]}, "rbf": {"accuracy": rbf}}
+    p = _Tables()
+    p.feed(report_html.render(m, figure_files))
+    (t3,) = [t for t in p.tables if (t["heading"] or "").startswith("Table 3")]
+    assert t3["head"][:3] == ["class", "kernel", "ANHVSO paper quoted"]
+    labels = [(r[0][0], r[1][0]) for r in t3["rows"]]
+    assert labels == [(c, k) for c in paper.ROWS for k in ("linear", "rbf")]
+    for row in t3["rows"]:
+        c, k = row[0][0], row[1][0]
+        ours = 100 * diag["observers"]["ANHVSO"]["kernels"][k]["accuracy"][c]
+        quoted = paper.TABLE3["ANHVSO"][c]
+        assert row[2:5] == [(f"{quoted:.1f}", "quoted"), (f"{ours:.1f}", "ours"),
+                            (f"{ours - quoted:+.1f}", "better" if ours >= quoted else "worse")]
+    head, rows = _table(report_html.render(m, figure_files), "Baseline classifiers")
+    assert head == ["observer", "SVM (linear)", "SVM (rbf)", "cart"]
+    rbf = diag["observers"]["NHVSO"]["kernels"]["rbf"]["accuracy"]["average"]
+    assert rows["NHVSO"][2] == (f"{100 * rbf:.1f}", "ours")
+
+
 @pytest.mark.parametrize("best", ["ANHVSO", "HVSO"])
 def test_table4_cells_best_observer_beside_the_literature(metrics, figure_files, best):
     obs = metrics["diagnosis"]["observers"]
