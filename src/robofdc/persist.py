@@ -61,12 +61,12 @@ MAX_MODEL_BYTES = 256 * 2**20
 #: the campaign's stored classifiers share this one list.
 TRUSTED_TYPES: tuple[str, ...] = (
     "robofdc.classify.LogEnergy",
-    "robofdc.classify.NystroemSVC",
+    "robofdc.gaussian_svm.NystroemSVC",
     "sklearn.pipeline.Pipeline",
     "sklearn.preprocessing._data.StandardScaler",
     "sklearn.multiclass.OneVsOneClassifier",
     "sklearn.svm._classes.LinearSVC",
-    # the Gaussian SVM of files written before robofdc.classify.NystroemSVC: one
+    # the Gaussian SVM of files written before robofdc.gaussian_svm.NystroemSVC: one
     # Nystroem -> LinearSVC pipeline per binary machine
     "sklearn.kernel_approximation.Nystroem",
 )
