@@ -1,6 +1,7 @@
 """robofdc benchmarks: one command, figures and ratios against baselines measured in the same run.
 
     make bench            # or: .venv/bin/python bench/run.py [--only NAME ...] [--quick]
+    .venv/bin/python bench/run.py --only bench_rbf --dataset DIR/dataset.parquet
 
 Prints every figure and writes ``bench/results.json``. Timings are medians of repeats;
 these machines are noisy, so compare ratios measured in one run rather than absolute
@@ -25,8 +26,10 @@ sys.path.insert(0, str(HERE))
 #: Benchmark modules in ``bench/`` with a ``run(report) -> report`` function.
 SUITES = ("bench_dynamics", "bench_loop", "bench_fuzzy", "bench_observers", "bench_control",
           "bench_diagnosis")
-#: Also selectable with ``--only``: the 1,000-run campaign takes most of an hour here.
-OPTIONAL = ("bench_campaign",)
+#: Also selectable with ``--only``: the 1,000-run campaign takes most of an hour here;
+#: the paper-scale Gaussian SVM needs a 2,000,000-sample data set (``--dataset``, or it
+#: makes one: 10-25 minutes) and minutes of exact libsvm training.
+OPTIONAL = ("bench_campaign", "bench_rbf")
 
 
 def main(argv=None) -> int:
@@ -35,6 +38,8 @@ def main(argv=None) -> int:
                     help="run only these suites")
     ap.add_argument("--quick", action="store_true", help="smaller sizes (smoke run)")
     ap.add_argument("--out", type=Path, default=HERE / "results.json")
+    ap.add_argument("--dataset", type=Path, help="a saved dataset.parquet for the suites "
+                    "that take one (bench_rbf)")
     args = ap.parse_args(argv)
     report: dict = {"machine": {"python": platform.python_version(), "cpu": platform.processor(),
                                 "platform": platform.platform()},
@@ -47,7 +52,10 @@ def main(argv=None) -> int:
             continue
         t0 = time.perf_counter()
         print(f"[{name}]")
-        kwargs = {"quick": True} if args.quick and "quick" in mod.run.__code__.co_varnames else {}
+        names = mod.run.__code__.co_varnames
+        kwargs = {"quick": True} if args.quick and "quick" in names else {}
+        if args.dataset is not None and "dataset" in names:
+            kwargs["dataset"] = str(args.dataset)
         report = mod.run(report, **kwargs)
         print(f"[{name}] done in {time.perf_counter() - t0:.1f} s")
     if args.out.exists():
