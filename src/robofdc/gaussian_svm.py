@@ -319,9 +319,10 @@ class NystroemSVC(ClassifierMixin, BaseEstimator):
         """Decision of every binary machine, shape (n_samples, n_machines)."""
         X = np.asarray(X, dtype=float)
         out = np.empty((X.shape[0], self.pairs_.shape[0]))
-        for s in range(0, X.shape[0], CHUNK):
-            out[s:s + CHUNK] = _gauss_kernel(X[s:s + CHUNK], self.landmarks_,
-                                             self.gamma_) @ self.coef_.T
+        with threadpool_limits(limits=1, user_api="blas"):  # as in fit
+            for s in range(0, X.shape[0], CHUNK):
+                out[s:s + CHUNK] = _gauss_kernel(X[s:s + CHUNK], self.landmarks_,
+                                                 self.gamma_) @ self.coef_.T
         return out + self.intercept_
 
     def decision_function(self, X) -> np.ndarray:

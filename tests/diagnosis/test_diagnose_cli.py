@@ -146,6 +146,8 @@ def test_linear_and_gaussian_kernels_side_by_side(tiny_config, tmp_path):
                  "linear,rbf", "--out", str(out)]) == 0
     m = json.loads((out / "metrics.json").read_text())
     assert m["kernel"] == "linear" and m["kernels"] == ["linear", "rbf"]
+    assert m["config"]["diagnosis"]["kernels"] == ["linear", "rbf"]
+    assert 'kernels = ["linear", "rbf"]' in (out / "config.toml").read_text()
     for o in m["observers"].values():
         assert set(o["kernels"]) == {"linear", "rbf"}
         assert o["accuracy"] == o["kernels"]["linear"]["accuracy"]

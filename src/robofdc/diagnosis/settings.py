@@ -64,7 +64,8 @@ class DiagnosisSettings:
                                      "headline of Table 3, Fig. 7 and the saved model; "
                                      "--kernel overrides")
     rbf_components: int = param(200, "-", "Nystroem landmarks of the Gaussian SVM (one map "
-                                "shared by its six binary machines)")
+                                "shared by its six binary machines; its features take 4 "
+                                "bytes x training samples x components)")
     rbf_gamma: float = param(0.0, "-", "Gaussian width on standardised log energies; 0 = 1/12")
     baselines: tuple[str, ...] = param(("knn", "cart", "mlp"), "-",
                                        "baseline classifiers: knn | cart | mlp (empty: none)")

@@ -8,6 +8,7 @@ the figures (Figs. 3-7) and, on request, the model file (:mod:`robofdc.persist`)
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from collections.abc import Callable, Sequence
@@ -76,6 +77,7 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
     split = check_choice("--split", split, SPLITS)
     kernels = check_kernels("--kernel", settings.kernels if kernel is None else kernel,
                             settings.loss)
+    settings = dataclasses.replace(settings, kernels=kernels)  # config.toml records them
     samples = check_samples(samples)
     seed = check_int("--seed", seed, low=0, high=2**63 - 1)
     check_time_base(scenario, settings)
