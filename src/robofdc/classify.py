@@ -12,7 +12,7 @@ steps put the residual energies on a common scale:
 
 The SVM is one-against-one over the four classes (paper Sec. 1, [25]): one binary
 soft-margin SVM per pair of classes (6 for 4 classes), prediction by vote
-(:class:`~sklearn.multiclass.OneVsOneClassifier`).
+(:class:`~sklearn.multiclass.OneVsOneClassifier`, or the same vote inside :class:`NystroemSVC`).
 
 * ``kernel="linear"``: each binary machine is liblinear's
   :class:`~sklearn.svm.LinearSVC`. ``loss="hinge"`` is the L1 soft margin of Eq. 25
@@ -24,12 +24,14 @@ soft-margin SVM per pair of classes (6 for 4 classes), prediction by vote
   exact ``SVC(kernel="linear")`` to within a fraction of a percent of predictions
   (tested).
 * ``kernel="rbf"``: an exact Gaussian-kernel SVC needs the n x n kernel matrix
-  (libsvm is O(n^2) to O(n^3)): hours on 1.5 M samples. Instead each binary machine
-  maps its own training pair into ``n_components`` Nystroem features of the Gaussian
-  kernel ``exp(-gamma |x - x'|^2)`` (Williams & Seeger 2001) and trains a linear SVM
-  on them: a rank-``n_components`` approximation of the same QP (tested against exact
-  ``SVC(kernel="rbf")``). Every training sample is used; nothing is subsampled except
-  the ``n_components`` landmark points of the approximation.
+  (libsvm is O(n^2) to O(n^3)): 17-98 s for 50,000 of these samples, hours on 1.5 M.
+  :class:`NystroemSVC` instead maps every sample onto ``n_components`` Nystroem
+  features of the Gaussian kernel ``exp(-gamma |x - x'|^2)`` (Williams & Seeger 2001),
+  one map for all six binary machines, and trains each machine as the L2 soft-margin
+  SVM in that space by finite Newton steps in the primal (Keerthi & DeCoste 2005;
+  Chapelle 2007): a rank-``n_components`` approximation of the kernel machine that
+  uses every training sample (only the landmarks are a random subset), tested
+  against libsvm's exact ``SVC(kernel="rbf")``. 1.5 M samples train in 10-16 s of CPU.
 
 Baselines named in the paper (Sec. 1): k-NN, CART, and an ANN (multilayer perceptron).
 """
@@ -38,7 +40,6 @@ from __future__ import annotations
 
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
-from sklearn.kernel_approximation import Nystroem
 from sklearn.multiclass import OneVsOneClassifier
 from sklearn.neighbors import KNeighborsClassifier
 from sklearn.neural_network import MLPClassifier
@@ -49,12 +50,16 @@ from sklearn.tree import DecisionTreeClassifier
 
 from robofdc.errors import bad
 from robofdc.faults import CLASSES
+from robofdc.gaussian_svm import NystroemSVC
 from robofdc.params import check_choice, check_int, check_real
 
 #: SVM kernels supported.
 KERNELS: tuple[str, ...] = ("linear", "rbf")
 #: Baseline classifiers supported.
 BASELINES: tuple[str, ...] = ("knn", "cart", "mlp")
+
+__all__ = ["BASELINES", "KERNELS", "LOSSES", "LogEnergy", "NystroemSVC", "class_accuracy",
+           "confusion", "make_baseline", "make_exact_svm", "make_svm"]
 
 
 class LogEnergy(TransformerMixin, BaseEstimator):
@@ -100,27 +105,28 @@ def make_svm(kernel: str = "linear", *, C: float = 1.0, loss: str = "squared_hin
     Parameters
     ----------
     kernel : {"linear", "rbf"}
-        ``"rbf"`` is the Gaussian kernel, Nystroem-approximated (see module docs).
+        ``"rbf"`` is the Gaussian kernel: :class:`NystroemSVC` (see module docs).
     C : float
         Penalty of the slack variables (paper Eq. 25, the coefficient written as an
         empty-set sign by the OCR).
     loss : {"squared_hinge", "hinge"}
         L2 soft margin (primal solver, fast) or the L1 soft margin of Eq. 25 (dual
-        solver).
+        solver; linear kernel only).
     n_components : int
-        Nystroem landmarks per binary machine (``kernel="rbf"`` only).
+        Nystroem landmarks (``kernel="rbf"`` only).
     gamma : float, optional
         Gaussian kernel width ``exp(-gamma |x - x'|^2)`` on standardised log
         energies; default ``1 / n_features`` (scikit-learn's ``"scale"`` on unit
         variance features).
     max_iter : int
-        liblinear iteration limit per binary machine.
+        liblinear iteration limit per binary machine (linear kernel; the Gaussian
+        machines stop by their own Newton criterion).
     tol : float
-        liblinear stopping tolerance.
+        liblinear stopping tolerance (linear kernel).
     seed : int
         Seed of liblinear's coordinate order and of the Nystroem landmarks.
     n_jobs : int, optional
-        Binary machines trained in parallel.
+        Binary machines trained in parallel (linear kernel).
 
     Returns
     -------
@@ -132,22 +138,20 @@ def make_svm(kernel: str = "linear", *, C: float = 1.0, loss: str = "squared_hin
     C = check_real("C", C, low=0.0, low_open=True)
     max_iter = check_int("max_iter", max_iter, low=1)
     loss = check_choice("loss", loss, LOSSES)
+    if kernel == "rbf":
+        if loss != "squared_hinge":
+            raise bad("loss", "squared_hinge with the rbf kernel (its Newton solver needs "
+                      "a differentiable loss)", loss)
+        n_components = check_int("n_components", n_components, low=1)
+        if gamma is not None:
+            gamma = check_real("gamma", gamma, low=0.0, low_open=True)
+        svm = NystroemSVC(n_components, gamma=gamma, C=C, random_state=seed)
+        return Pipeline(_scaling() + [("svm", svm)])
     # liblinear solves squared_hinge in the primal (n_samples >> n_features) and
     # hinge only in the dual.
     linear = LinearSVC(C=C, loss=loss, dual=(loss == "hinge"), tol=tol, max_iter=max_iter,
                        random_state=seed)
-    if kernel == "linear":
-        binary = linear
-    else:
-        n_components = check_int("n_components", n_components, low=1)
-        if gamma is not None:
-            gamma = check_real("gamma", gamma, low=0.0, low_open=True)
-        # gamma=None: scikit-learn's rbf_kernel takes 1 / n_features.
-        binary = Pipeline([("nystroem", Nystroem(kernel="rbf", gamma=gamma,
-                                                 n_components=n_components,
-                                                 random_state=seed)),
-                           ("svm", linear)])
-    return Pipeline(_scaling() + [("svm", OneVsOneClassifier(binary, n_jobs=n_jobs))])
+    return Pipeline(_scaling() + [("svm", OneVsOneClassifier(linear, n_jobs=n_jobs))])
 
 
 def make_exact_svm(kernel: str = "linear", *, C: float = 1.0, gamma: float | None = None

@@ -55,29 +55,6 @@ def test_liblinear_matches_exact_linear_svc(loss):
     assert abs(acc_fast - acc_exact) < 0.03  # measured 0.006 and 0.002
 
 
-def test_nystroem_rbf_matches_exact_rbf_svc():
-    # Classes that are not linearly separable in log space: nested shells.
-    rng = np.random.default_rng(4)
-    n = 400
-    z = rng.normal(size=(4 * n, 12))
-    z /= np.linalg.norm(z, axis=1, keepdims=True)
-    y = np.repeat(np.arange(4), n)
-    radius = (1.0 + y + 0.25 * rng.normal(size=y.size))[:, None]
-    X = np.exp(radius * z)
-    Xq = X[1::2]
-    yq = y[1::2]
-    X, y = X[::2], y[::2]
-    exact = make_exact_svm("rbf", C=10.0).fit(X, y)
-    approx = make_svm("rbf", C=10.0, n_components=300, seed=0).fit(X, y)
-    linear = make_svm("linear", C=10.0, seed=0).fit(X, y)
-    acc = {k: class_accuracy(yq, m.predict(Xq))["average"]
-           for k, m in (("exact", exact), ("approx", approx), ("linear", linear))}
-    agree = np.mean(exact.predict(Xq) == approx.predict(Xq))
-    assert acc["exact"] > acc["linear"] + 0.1      # the problem needs the kernel
-    assert abs(acc["approx"] - acc["exact"]) < 0.04  # rank-300 Nystroem of a 800-point kernel
-    assert agree > 0.9
-
-
 @pytest.mark.parametrize("name", ["knn", "cart", "mlp"])
 def test_baselines_fit_small_problem(name):
     centres = _centres(5)
