@@ -25,9 +25,9 @@ import numpy as np
 #: Packages whose versions are recorded.
 VERSION_PACKAGES: tuple[str, ...] = ("robofdc", "numpy", "scipy", "pin", "numba",
                                      "scikit-learn", "matplotlib", "pyarrow", "tqdm")
-#: Keys whose values are wall times (see :func:`split_timings`).
-TIMING_KEYS: frozenset[str] = frozenset({"timings_s", "svm_fit_s", "svm_predict_s", "fit_s",
-                                         "predict_s"})
+#: Keys whose values are wall or CPU times (see :func:`split_timings`).
+TIMING_KEYS: frozenset[str] = frozenset({"timings_s", "svm_fit_s", "svm_fit_cpu_s",
+                                         "svm_predict_s", "fit_s", "predict_s"})
 
 
 def peak_rss_mib() -> float:

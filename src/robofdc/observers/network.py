@@ -310,7 +310,11 @@ def train_torque_network(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, 
                        alpha=alpha, max_iter=max_iter, random_state=seed, tol=1e-7)
     import warnings
     from sklearn.exceptions import ConvergenceWarning
-    with warnings.catch_warnings():
+    from threadpoolctl import threadpool_limits
+    # One BLAS thread: the fit is a chain of small matrix products, which OpenBLAS's
+    # spinning threads slow down many times on a loaded machine, and the weights would
+    # otherwise depend on the thread count (summation order).
+    with warnings.catch_warnings(), threadpool_limits(limits=1, user_api="blas"):
         warnings.simplefilter("ignore", ConvergenceWarning)
         mlp.fit((x - x_mean) / x_scale, (t - y_mean) / y_scale)
     a1, a2 = mlp.coefs_
