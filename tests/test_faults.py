@@ -30,7 +30,7 @@ def test_labels_switch_at_onset():
 
 
 @pytest.mark.parametrize("kwargs, name", [
-    ({"kind": "leak"}, "kind"), ({"joint": 0}, "joint"), ({"joint": 7}, "joint"),
+    ({"kind": "leak"}, "kind"), ({"joint": 0}, "joint"), ({"joint": 65}, "joint"),
     ({"joint": (2, 2)}, "joint"), ({"joint": ()}, "joint"), ({"actuator_Nm": float("nan")}, "actuator_Nm"),
     ({"sensor_deg": float("inf")}, "sensor_deg"), ({"onset_s": -1.0}, "onset_s"),
     ({"joint": 2.5}, "joint"),
@@ -39,3 +39,12 @@ def test_bad_fault_specs(kwargs, name):
     with pytest.raises(ConfigError) as info:
         FaultSpec(**kwargs)
     assert str(info.value).startswith(name)
+
+
+def test_a_joint_beyond_the_robot_is_refused_where_the_robot_is_known():
+    # FaultSpec alone does not know the robot: 7 is a joint of the Panda; the PUMA 560's
+    # scenario and the fault signals of 6 joints refuse it
+    spec = FaultSpec(kind="actuator", joint=7)
+    with pytest.raises(ConfigError, match=r"^fault\.joint: expected a joint number 1\.\.6"):
+        spec.signals(6)
+    assert spec.signals(7)[0][6] == spec.actuator_Nm

@@ -28,12 +28,12 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from robofdc.errors import ConfigError, bad
+from robofdc.errors import ConfigError, bad, one_line
 from robofdc.faults import FaultSpec
 from robofdc.params import describe, from_mapping
-from robofdc.scenario import (BaselineControl, ModelMismatch, NoiseSpec, Scenario,
-                              SimulationSettings)
-from robofdc.trajectory import SinusoidTrajectory
+from robofdc.scenario import (BaselineControl, ModelMismatch, NoiseSpec, RobotSpec, Scenario,
+                              SimulationSettings, check_joint_count)
+from robofdc.trajectory import N_JOINTS, SinusoidTrajectory
 
 #: Sections shared by every command, in :class:`~robofdc.scenario.Scenario` field order.
 SCENARIO_SECTIONS: dict[str, type] = {
@@ -43,6 +43,12 @@ SCENARIO_SECTIONS: dict[str, type] = {
     "noise": NoiseSpec,
     "model": ModelMismatch,
     "controller": BaselineControl,
+    "robot": RobotSpec,
+}
+#: Keys that hold one value per joint: a number there is broadcast to the robot's joints.
+PER_JOINT_KEYS: dict[str, tuple[str, ...]] = {
+    "trajectory": ("amplitude_deg", "frequency_hz", "phase_deg", "offset_deg"),
+    "noise": ("position_deg", "torque_Nm"),
 }
 
 
@@ -84,6 +90,13 @@ def build_sections(doc: Mapping[str, Any], schema: Mapping[str, type]) -> dict[s
     return out
 
 
+def override(doc: dict[str, Any], section: str, values: Mapping[str, Any]) -> None:
+    """Put ``values`` over ``doc[section]`` (in place; a section that is not a table is
+    replaced)."""
+    table = doc.get(section, {})
+    doc[section] = {**(table if isinstance(table, Mapping) else {}), **values}
+
+
 def scenario_from_sections(sections: Mapping[str, Any]) -> Scenario:
     """The :class:`Scenario` of built sections (extra sections are ignored)."""
     return Scenario(**{k: sections[k] for k in SCENARIO_SECTIONS})
@@ -113,8 +126,72 @@ def load_scenario(path: str | Path | None, overrides: Mapping[str, Mapping[str, 
         table = dict(doc.get(sec, {}))
         table.update({k: v for k, v in values.items() if v is not None})
         doc[sec] = table
+    return scenario_from_doc(doc, schema)
+
+
+def scenario_from_doc(doc: dict[str, Any], schema: Mapping[str, type] = SCENARIO_SECTIONS
+                      ) -> tuple[Scenario, dict[str, Any]]:
+    """The scenario and sections of a parsed document (defaults of its ``[robot]``
+    where it is silent; :func:`with_robot_defaults` changes ``doc`` in place)."""
+    n_joints = with_robot_defaults(doc, schema)
     sections = build_sections(doc, schema)
-    return scenario_from_sections(sections), sections
+    scenario = scenario_from_sections(sections)
+    check_joint_count(scenario, n_joints)
+    return scenario, sections
+
+
+def with_robot_defaults(doc: dict[str, Any], schema: Mapping[str, type]) -> int:
+    """Put the defaults of ``doc``'s robot, where it is not the PUMA 560
+    (:mod:`robofdc.robot_rules`), under ``doc``'s own values (in place) and broadcast
+    its per-joint numbers to the robot's joints.
+
+    Returns
+    -------
+    int
+        The robot's joint count (the PUMA 560's 6 without loading it: its defaults
+        are the sections' own).
+    """
+    table = doc.get("robot", {})
+    if not isinstance(table, Mapping):
+        raise bad("robot", "a TOML table [robot]", table)
+    spec = from_mapping(RobotSpec, table, "robot")
+    n = N_JOINTS
+    if not spec.is_puma560:
+        robot = load_robot(spec)
+        from robofdc.robot_rules import robot_defaults  # Pinocchio is loaded by now
+        for sec, values in robot_defaults(robot).items():
+            if sec in schema and isinstance(doc.get(sec, {}), Mapping):
+                doc[sec] = {**values, **doc.get(sec, {})}
+        n = robot.n_joints
+    for sec, keys in PER_JOINT_KEYS.items():
+        table = doc.get(sec)
+        if not isinstance(table, Mapping):
+            continue
+        for key in set(keys) & set(table):
+            value = table[key]
+            if isinstance(value, (int, float)) and not isinstance(value, bool):
+                table = {**table, key: [value] * n}
+            elif isinstance(value, (list, tuple)) and len(value) != n:
+                raise bad(f"{sec}.{key}", f"a number or a list of {n} numbers (the joints "
+                          f"of robot {spec.label})", list(value))
+        doc[sec] = table
+    return n
+
+
+def load_robot(spec: RobotSpec):
+    """``spec.load()``, its refusal as one line ``robot.<key>: expected ..., got ...``."""
+    try:
+        return spec.load()
+    except ConfigError as exc:
+        key = "robot.urdf" if spec.urdf else "robot.name"
+        what = str(exc)
+        head, _, rest = what.partition(": ")
+        if head.startswith("robot '") and rest:  # "robot 'path': what[; expected ...]"
+            what = rest
+        what, _, expected = what.partition("; expected ")
+        expected = expected or "a URDF file of revolute joints with limits"
+        raise ConfigError(one_line(f"{key}: expected {expected}, got {spec.label!r} "
+                                   f"({what})")) from None
 
 
 def as_dict(obj: Any) -> Any:

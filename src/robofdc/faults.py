@@ -6,7 +6,7 @@ receives on top of the commanded torque; a *sensor fault* is an additive offset
 Each is a step that starts at ``onset_s`` on the named joints.
 
 Labels come with every simulated step: ``fault_class`` (index into :data:`CLASSES`,
-``0`` = normal, also before the onset) and ``fault_joint`` (the joint number 1..6 of
+``0`` = normal, also before the onset) and ``fault_joint`` (the joint number 1..n of
 the first faulty joint, ``0`` when normal).
 """
 
@@ -26,6 +26,8 @@ CLASSES: tuple[str, ...] = ("normal", "actuator", "sensor", "actuator-sensor")
 #: Fault names accepted by configurations and the CLI (``none`` is the normal class).
 FAULT_KINDS: tuple[str, ...] = ("none", "actuator", "sensor", "actuator-sensor")
 
+#: Highest joint number a fault names before the robot is known (the kernels' limit).
+MAX_FAULT_JOINT = 64
 #: Paper defaults (Eq. 59-60).
 ACTUATOR_DEFAULT_NM = 0.2
 SENSOR_DEFAULT_DEG = 0.015
@@ -41,11 +43,13 @@ def class_index(kind: str) -> int:
 class FaultSpec:
     """One fault scenario.
 
-    Joints are numbered 1..6 as in the paper; magnitudes are signed.
+    Joints are numbered 1..n as in the paper (``n`` the robot's joint count, checked
+    where the robot is known: :func:`robofdc.scenario.build_models`); magnitudes are
+    signed.
     """
 
     kind: str = param("none", "-", "none | actuator | sensor | actuator-sensor")
-    joint: tuple[int, ...] = param((2,), "-", "faulty joint number(s), 1..6")
+    joint: tuple[int, ...] = param((2,), "-", "faulty joint number(s), 1..n")
     actuator_Nm: float = param(ACTUATOR_DEFAULT_NM, "N*m",
                                "additive actuator torque (paper Eq. 59: |0.2|)")
     sensor_deg: float = param(SENSOR_DEFAULT_DEG, "deg",
@@ -58,8 +62,8 @@ class FaultSpec:
         if isinstance(joints, (int, np.integer)) and not isinstance(joints, bool):
             joints = (joints,)
         if not isinstance(joints, Sequence) or isinstance(joints, str) or len(joints) == 0:
-            raise bad("joint", "a joint number 1..6 or a non-empty list of them", self.joint)
-        joints = tuple(check_int("joint", j, low=1, high=6) for j in joints)
+            raise bad("joint", "a joint number 1..n or a non-empty list of them", self.joint)
+        joints = tuple(check_int("joint", j, low=1, high=MAX_FAULT_JOINT) for j in joints)
         if len(set(joints)) != len(joints):
             raise bad("joint", "distinct joint numbers", self.joint)
         set_field(self, "joint", joints)
@@ -85,6 +89,8 @@ class FaultSpec:
         """
         act = np.zeros(n_joints)
         sen = np.zeros(n_joints)
+        if max(self.joint) > n_joints:
+            raise bad("fault.joint", f"a joint number 1..{n_joints}", max(self.joint))
         idx = [j - 1 for j in self.joint]
         if self.kind in ("actuator", "actuator-sensor"):
             act[idx] = self.actuator_Nm
@@ -107,7 +113,7 @@ class FaultBatch(NamedTuple):
     fault_class : ndarray of shape (n_runs,), int8
         Class index after onset (0 for normal runs).
     fault_joint : ndarray of shape (n_runs,), int8
-        First faulty joint number 1..6 (0 for normal runs).
+        First faulty joint number 1..n (0 for normal runs).
     """
 
     actuator: np.ndarray

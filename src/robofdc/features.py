@@ -2,10 +2,10 @@
 
 The energy of a residual ``r`` over a window of ``W`` ticks starting at tick ``s`` is
 ``E = sum_{k=s}^{s+W-1} r_k^2`` (paper Eq. 23, with ``M = W``). One *sample* of the
-diagnosis data set is the vector of energies of the 12 residual channels of one
-window: the position residual (rad, Eq. 22) of joints 1..6, then the torque residual
-(N*m, Eq. 2-6) of joints 1..6, so position energies are in rad^2 and torque energies
-in (N*m)^2.
+diagnosis data set is the vector of energies of the ``2 n`` residual channels of one
+window (12 for the PUMA 560): the position residual (rad, Eq. 22) of joints 1..n, then
+the torque residual (N*m, Eq. 2-6) of joints 1..n, so position energies are in rad^2
+and torque energies in (N*m)^2.
 
 Windows are counted in **ticks** (control periods) here; the configuration edge
 (:class:`robofdc.diagnosis.DiagnosisSettings`) states them in seconds and
@@ -22,15 +22,27 @@ from sklearn.utils.validation import check_is_fitted
 from robofdc.errors import bad
 from robofdc.params import check_int
 
-#: Feature names in column order (position residual energies, then torque).
-FEATURE_NAMES: tuple[str, ...] = tuple(
-    [f"E_pos{j}" for j in range(1, 7)] + [f"E_tau{j}" for j in range(1, 7)])
-#: Units of the features, in column order.
-FEATURE_UNITS: tuple[str, ...] = ("rad^2",) * 6 + ("(N*m)^2",) * 6
+
+
+def feature_names(n_joints: int) -> tuple[str, ...]:
+    """Feature names in column order for ``n_joints`` joints: ``E_pos1..n``, ``E_tau1..n``."""
+    return tuple([f"E_pos{j}" for j in range(1, n_joints + 1)]
+                 + [f"E_tau{j}" for j in range(1, n_joints + 1)])
+
+
+def feature_units(n_joints: int) -> tuple[str, ...]:
+    """Units of the features, in column order."""
+    return ("rad^2",) * n_joints + ("(N*m)^2",) * n_joints
+
+
+#: Feature names of the PUMA 560 (6 joints), in column order.
+FEATURE_NAMES: tuple[str, ...] = feature_names(6)
+#: Units of the PUMA 560's features, in column order.
+FEATURE_UNITS: tuple[str, ...] = feature_units(6)
 
 
 def residual_channels(position_residual: np.ndarray, torque_residual: np.ndarray) -> np.ndarray:
-    """Stack the residuals of an observer into the 12 feature channels.
+    """Stack the residuals of an observer into the ``2 n`` feature channels.
 
     Parameters
     ----------
@@ -172,6 +184,6 @@ class ResidualEnergy(TransformerMixin, BaseEstimator):
         check_is_fitted(self, "n_features_in_")
         if input_features is not None:
             return np.asarray([f"E_{f}" for f in input_features], dtype=object)
-        if self.n_features_in_ == len(FEATURE_NAMES):
-            return np.asarray(FEATURE_NAMES, dtype=object)
+        if self.n_features_in_ % 2 == 0:
+            return np.asarray(feature_names(self.n_features_in_ // 2), dtype=object)
         return np.asarray([f"E{i}" for i in range(self.n_features_in_)], dtype=object)

@@ -60,6 +60,21 @@ def atomic_outputs() -> Iterator[OutputSet]:
     outs._commit()
 
 
+@contextmanager
+def new_directory(path: str | Path) -> Iterator[Path]:
+    """A block that writes into directory ``path``: if the block fails and ``path``
+    did not exist before it, an empty ``path`` left behind is removed (the outputs
+    themselves are all-or-nothing through :func:`atomic_outputs`)."""
+    out = Path(path)
+    created = not out.exists()
+    try:
+        yield out
+    except BaseException:
+        if created and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()
+        raise
+
+
 def write_table(path: str | Path, columns: Mapping[str, np.ndarray],
                 metadata: Mapping[str, str] | None = None) -> None:
     """Write columns (equal-length 1-D arrays) to a Parquet file with key/value metadata."""

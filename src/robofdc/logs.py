@@ -218,9 +218,9 @@ def classify_runs(model, runs: Sequence[RecordedRun], observers: Sequence[str] |
         One row per (run, observer, window): ``run``, ``observer``, ``window`` (index
         in the run), ``t_start_s``, ``t_end_s`` (s; the window is
         ``[t_start_s, t_end_s)``), ``class_index``, ``class``, ``joint`` (1..n, 0 for
-        normal) and the 12 energies (``E_pos1`` .. ``E_tau6``; rad^2, (N*m)^2).
+        normal) and the ``2 n`` energies (``E_pos1`` .. ``E_taun``; rad^2, (N*m)^2).
     """
-    from robofdc.features import FEATURE_NAMES, energy_at, residual_channels, window_starts
+    from robofdc.features import energy_at, feature_names, residual_channels, window_starts
     from robofdc.sim import run_observer
     names = list(observers) if observers else [model.manifest["default_observer"]]
     for n in names:
@@ -260,8 +260,7 @@ def classify_runs(model, runs: Sequence[RecordedRun], observers: Sequence[str] |
             parts["E"].append(E)
     cols = {k: np.concatenate(v) for k, v in parts.items() if k != "E"}
     E = np.concatenate(parts["E"])
-    for i, f in enumerate(FEATURE_NAMES[:2 * nj] if nj == 6 else
-                          [f"E{i}" for i in range(2 * nj)]):
+    for i, f in enumerate(feature_names(nj)):
         cols[f] = E[:, i]
     return cols
 

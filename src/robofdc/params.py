@@ -113,6 +113,15 @@ def check_vector(name: str, value: Any, n: int, *, low: float | None = None,
     return tuple(check_real(name, v, low=low, high=high, low_open=low_open) for v in items)
 
 
+def joint_count(*values: Any, default: int = 6) -> int:
+    """The joint count of per-joint settings: the length of the first list among
+    ``values`` (numbers are broadcast), ``default`` where all are numbers."""
+    for value in values:
+        if isinstance(value, (Sequence, np.ndarray)) and not isinstance(value, (str, bytes)):
+            return max(1, len(value))
+    return default
+
+
 def check_interval(name: str, value: Any, *, low: float | None = None,
                    high: float | None = None) -> tuple[float, float]:
     """A ``[min, max]`` pair of finite reals with ``low <= min <= max <= high``.

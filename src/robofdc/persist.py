@@ -141,7 +141,7 @@ def model_from_training(scenario, settings, observers: Mapping[str, Any],
         The paper's observers (stand-ins cannot be saved: they have no configuration).
     classifiers : dict of str -> Pipeline
         Fitted on the training split.
-    features : dict of str -> ndarray of shape (n_samples, 12)
+    features : dict of str -> ndarray of shape (n_samples, 2 n_joints)
     label : ndarray of shape (n_samples,)
     train : ndarray of int
         Training sample indices (the reference energies come from them only).
@@ -151,7 +151,7 @@ def model_from_training(scenario, settings, observers: Mapping[str, Any],
     """
     from robofdc import __version__
     from robofdc.faults import CLASSES
-    from robofdc.features import FEATURE_NAMES
+    from robofdc.features import feature_names
     from robofdc.observers import SlidingObserver
     names = list(observers)
     if not names or set(names) != set(classifiers):
@@ -175,8 +175,9 @@ def model_from_training(scenario, settings, observers: Mapping[str, Any],
     manifest = {
         "format": MODEL_FORMAT, "format_version": FORMAT_VERSION,
         "robofdc_version": __version__, "kernel": kernel,
-        "classes": list(CLASSES), "features": list(FEATURE_NAMES),
-        "observers": names,
+        "classes": list(CLASSES),
+        "features": list(feature_names(next(iter(observers.values())).nominal.n_joints)),
+        "observers": names, "robot": scenario.robot.label,
         "default_observer": DEFAULT_OBSERVER if DEFAULT_OBSERVER in names else names[-1],
         "n_joints": int(next(iter(observers.values())).nominal.n_joints),
         "rate_hz": float(sim.rate_hz), "dt_s": float(sim.dt),
@@ -393,7 +394,10 @@ def load_model(path: str | Path) -> DiagnosisModel:
         raise _refuse(p, f"config_toml: {exc}") from None
     if abs(scenario.simulation.dt - manifest["dt_s"]) > 1e-12 * manifest["dt_s"]:
         raise _refuse(p, "config_toml rate differs from the manifest's dt_s")
-    _, nominal = build_models(scenario)
+    try:
+        _, nominal = build_models(scenario)
+    except ConfigError as exc:
+        raise _refuse(p, f"its robot: {exc}") from None
     if nominal.n_joints != manifest["n_joints"]:
         raise _refuse(p, f"n_joints {manifest['n_joints']} (the robot has {nominal.n_joints})")
     bank = observer_bank(nominal, network, sections.get("observers"))

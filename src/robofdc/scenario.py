@@ -20,9 +20,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from robofdc.errors import bad
 from robofdc.faults import FaultSpec
-from robofdc.params import check_bool, check_int, check_real, check_vector, param, set_field
+from robofdc.params import (check_bool, check_int, check_real, check_vector, joint_count, param,
+                            set_field)
 from robofdc.trajectory import N_JOINTS, SinusoidTrajectory
+
+#: Robots known by name (:data:`robofdc.robots.NAMES`; repeated here so that reading a
+#: configuration does not load Pinocchio).
+ROBOT_NAMES: tuple[str, ...] = ("puma560", "ur5", "ur10", "panda")
 
 
 @dataclass(frozen=True)
@@ -42,7 +48,6 @@ class SimulationSettings:
         set_field(self, "runs", check_int("runs", self.runs, low=1, high=10_000_000))
         set_field(self, "seed", check_int("seed", self.seed, low=0, high=2**63 - 1))
         if self.n_steps < 2:
-            from robofdc.errors import bad
             raise bad("duration_s", "at least two control periods",
                       f"{self.duration_s} s at {self.rate_hz} Hz")
 
@@ -59,7 +64,11 @@ class SimulationSettings:
 
 @dataclass(frozen=True)
 class NoiseSpec:
-    """Gaussian measurement noise, independent per channel and step."""
+    """Gaussian measurement noise, independent per channel and step.
+
+    One value per joint; the joint count ``n`` is the length of the lists (6 where
+    both are numbers), and must be the robot's (:func:`build_models`).
+    """
 
     position_deg: tuple[float, ...] = param(
         (0.001,) * N_JOINTS, "deg", "std of the joint-position measurement noise")
@@ -67,19 +76,24 @@ class NoiseSpec:
         (0.01,) * N_JOINTS, "N*m", "std of the joint-torque measurement noise")
 
     def __post_init__(self) -> None:
+        n = joint_count(self.position_deg, self.torque_Nm)
         set_field(self, "position_deg", check_vector("position_deg", self.position_deg,
-                                                     N_JOINTS, low=0.0, high=90.0))
+                                                     n, low=0.0, high=90.0))
         set_field(self, "torque_Nm", check_vector("torque_Nm", self.torque_Nm,
-                                                  N_JOINTS, low=0.0, high=1e4))
+                                                  n, low=0.0, high=1e4))
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.position_deg)
 
     @property
     def position_std(self) -> np.ndarray:
-        """Position noise std, rad, shape (6,)."""
+        """Position noise std, rad, shape (n,)."""
         return np.deg2rad(self.position_deg)
 
     @property
     def torque_std(self) -> np.ndarray:
-        """Torque noise std, N*m, shape (6,)."""
+        """Torque noise std, N*m, shape (n,)."""
         return np.asarray(self.torque_Nm, dtype=float)
 
 
@@ -122,8 +136,44 @@ class BaselineControl:
 
 
 @dataclass(frozen=True)
+class RobotSpec:
+    """``[robot]``: the simulated robot, by name or from a URDF file."""
+
+    name: str = param("puma560", "-", "puma560 | ur5 | ur10 | panda (ignored with urdf)")
+    urdf: str = param("", "-", "path of a URDF file (revolute joints with limits, one "
+                      "serial chain); empty: the robot name")
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.urdf, str):
+            raise bad("urdf", "a file path (string)", self.urdf)
+        if not isinstance(self.name, str) or self.name.lower() not in ROBOT_NAMES:
+            raise bad("name", f"one of {list(ROBOT_NAMES)} (or urdf = \"path\")", self.name)
+        set_field(self, "name", self.name.lower())
+
+    @property
+    def label(self) -> str:
+        """What the robot is called in outputs: the name, or the URDF path."""
+        return self.urdf or self.name
+
+    @property
+    def is_puma560(self) -> bool:
+        return not self.urdf and self.name == "puma560"
+
+    def load(self):
+        """The :class:`robofdc.robots.RobotModel` (the PUMA 560 with motor inertia and
+        friction; a URDF robot as :func:`robofdc.robots.load` reads it)."""
+        # imported here: the configuration layer (robofdc.config) imports this module
+        # and should not load Pinocchio and numba to read a TOML file
+        from robofdc.robots import load, puma560
+        if self.is_puma560:
+            return puma560(motor_inertia=True, friction=True)
+        return load(self.urdf or self.name)
+
+
+@dataclass(frozen=True)
 class Scenario:
-    """One experiment: time base, reference, fault, noise, model mismatch, controller."""
+    """One experiment: time base, reference, fault, noise, model mismatch, controller,
+    robot."""
 
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     trajectory: SinusoidTrajectory = field(default_factory=SinusoidTrajectory)
@@ -131,18 +181,36 @@ class Scenario:
     noise: NoiseSpec = field(default_factory=NoiseSpec)
     model: ModelMismatch = field(default_factory=ModelMismatch)
     controller: BaselineControl = field(default_factory=BaselineControl)
+    robot: RobotSpec = field(default_factory=RobotSpec)
+
+
+def check_joint_count(scenario: Scenario, n: int) -> None:
+    """Refuse per-joint settings whose count is not the robot's ``n`` joints."""
+    where = f"{n} joints of robot {scenario.robot.label}"
+    for section, key in (("trajectory", "amplitude_deg"), ("noise", "position_deg")):
+        values = getattr(getattr(scenario, section), key)
+        if len(values) != n:
+            raise bad(f"{section}.{key}", f"{n} values (the {where})",
+                      f"{len(values)} values")
+    for joint in scenario.fault.joint:
+        if joint > n:
+            raise bad("fault.joint", f"a joint number 1..{n} (the {where})", joint)
 
 
 def build_models(scenario: Scenario):
-    """The plant (full PUMA 560: motor inertia, friction) and the nominal model the
-    scenario's ``[model]`` mismatch gives (what observers and controllers use).
+    """The plant (``[robot]``; the PUMA 560 with motor inertia and friction by default)
+    and the nominal model the scenario's ``[model]`` mismatch gives (what observers and
+    controllers use).
 
     Returns
     -------
     plant, nominal : RobotModel
+
+    Raises
+    ------
+    robofdc.errors.ConfigError
+        For a robot that cannot be loaded, or per-joint settings of another joint count.
     """
-    # imported here: the configuration layer (robofdc.config) imports this module and
-    # should not load Pinocchio and numba to read a TOML file
-    from robofdc.robots import puma560
-    plant = puma560(motor_inertia=True, friction=True)
+    plant = scenario.robot.load()
+    check_joint_count(scenario, plant.n_joints)
     return plant, scenario.model.apply(plant)

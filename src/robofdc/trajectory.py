@@ -28,9 +28,11 @@ from typing import NamedTuple
 import numpy as np
 
 from robofdc.errors import bad
-from robofdc.params import (check_bool, check_choice, check_interval, check_vector, param,
-                            set_field)
+from robofdc.params import (check_bool, check_choice, check_interval, check_vector,
+                            joint_count, param, set_field)
 
+#: Joint count of the defaults (the PUMA 560's); a reference's own is the length of
+#: its lists (:attr:`SinusoidTrajectory.n_joints`).
 N_JOINTS = 6
 #: How the runs of a command follow the reference (``[trajectory] variation``).
 VARIATIONS: tuple[str, ...] = ("fixed", "per-run")
@@ -63,7 +65,9 @@ class SinusoidTrajectory:
     joint and every coupling term is excited, well inside the joint limits. The
     family's default bounds (+-25 % amplitude and frequency, random phase) keep every
     member inside the PUMA 560's limits and within what the baseline controller
-    tracks (``docs/diagnosis.md``).
+    tracks (``docs/diagnosis.md``). Another robot's default reference comes from its
+    joint limits (:func:`robofdc.robot_rules.reference`, ``docs/robots.md``). The
+    joint count is the length of the lists (all the same; numbers are broadcast).
     """
 
     amplitude_deg: tuple[float, ...] = param(
@@ -88,12 +92,13 @@ class SinusoidTrajectory:
                                "uniform in [0, 360) deg (false: phase_deg)")
 
     def __post_init__(self) -> None:
+        n = joint_count(self.amplitude_deg, self.frequency_hz, self.phase_deg, self.offset_deg)
         set_field(self, "amplitude_deg", check_vector("amplitude_deg", self.amplitude_deg,
-                                                      N_JOINTS, low=0.0))
+                                                      n, low=0.0))
         set_field(self, "frequency_hz", check_vector("frequency_hz", self.frequency_hz,
-                                                     N_JOINTS, low=0.0, high=MAX_FREQUENCY_HZ))
-        set_field(self, "phase_deg", check_vector("phase_deg", self.phase_deg, N_JOINTS))
-        set_field(self, "offset_deg", check_vector("offset_deg", self.offset_deg, N_JOINTS))
+                                                     n, low=0.0, high=MAX_FREQUENCY_HZ))
+        set_field(self, "phase_deg", check_vector("phase_deg", self.phase_deg, n))
+        set_field(self, "offset_deg", check_vector("offset_deg", self.offset_deg, n))
         set_field(self, "variation", check_choice("variation", self.variation, VARIATIONS))
         set_field(self, "amplitude_scale", check_interval("amplitude_scale",
                                                           self.amplitude_scale, low=0.0))
@@ -105,6 +110,11 @@ class SinusoidTrajectory:
         set_field(self, "frequency_scale", fs)
         set_field(self, "random_phase", check_bool("random_phase", self.random_phase))
 
+    @property
+    def n_joints(self) -> int:
+        """Number of joints ``n`` of the reference."""
+        return len(self.amplitude_deg)
+
     def check_limits(self, q_min: np.ndarray, q_max: np.ndarray, *, family: bool = False
                      ) -> None:
         """Raise ConfigError if the reference leaves ``[q_min, q_max]`` (rad, shape (n,)).
@@ -114,7 +124,7 @@ class SinusoidTrajectory:
         """
         off = np.deg2rad(self.offset_deg)
         amp = np.deg2rad(self.amplitude_deg)
-        for j in range(N_JOINTS):
+        for j in range(self.n_joints):
             if off[j] - amp[j] < q_min[j] or off[j] + amp[j] > q_max[j]:
                 raise bad(f"trajectory (joint {j + 1})",
                           f"offset +- amplitude inside [{np.rad2deg(q_min[j]):.0f}, "
@@ -123,7 +133,7 @@ class SinusoidTrajectory:
         if not family:
             return
         top = self.amplitude_scale[1]
-        for j in range(N_JOINTS):
+        for j in range(self.n_joints):
             a = amp[j] * top
             if off[j] - a < q_min[j] or off[j] + a > q_max[j]:
                 raise bad("trajectory.amplitude_scale",
@@ -144,7 +154,7 @@ class SinusoidTrajectory:
         Returns
         -------
         Reference
-            Arrays of shape ``t.shape + (6,)``.
+            Arrays of shape ``t.shape + (n_joints,)``.
         """
         t = np.asarray(t, dtype=float)[..., None]
         amp = np.deg2rad(self.amplitude_deg)
@@ -158,7 +168,7 @@ class SinusoidTrajectory:
         """One reference of the family per run.
 
         Run ``r`` draws, from ``SeedSequence(seed, spawn_key=(REFERENCE_STREAM, r))``
-        and in this order, 6 amplitude factors, 6 frequency factors and 6 phases
+        and in this order, n amplitude factors, n frequency factors and n phases
         (used only with ``random_phase``), each uniform in its range.
 
         Parameters
@@ -172,14 +182,15 @@ class SinusoidTrajectory:
         ReferenceBatch
         """
         index = np.arange(runs) if np.ndim(runs) == 0 else np.asarray(runs, dtype=np.int64)
-        shape = (index.shape[0], N_JOINTS)
+        n = self.n_joints
+        shape = (index.shape[0], n)
         amp, freq, phase = np.empty(shape), np.empty(shape), np.empty(shape)
         for k, r in enumerate(index):
             rng = np.random.default_rng(np.random.SeedSequence(
                 seed, spawn_key=(REFERENCE_STREAM, int(r))))
-            amp[k] = rng.uniform(*self.amplitude_scale, N_JOINTS)
-            freq[k] = rng.uniform(*self.frequency_scale, N_JOINTS)
-            phase[k] = rng.uniform(0.0, 2.0 * np.pi, N_JOINTS)
+            amp[k] = rng.uniform(*self.amplitude_scale, n)
+            freq[k] = rng.uniform(*self.frequency_scale, n)
+            phase[k] = rng.uniform(0.0, 2.0 * np.pi, n)
         if not self.random_phase:
             phase[:] = np.deg2rad(self.phase_deg)
         return ReferenceBatch(self, amp, freq, phase)
@@ -220,11 +231,11 @@ class ReferenceBatch:
     def __post_init__(self) -> None:
         if not isinstance(self.base, SinusoidTrajectory):
             raise bad("base", "a SinusoidTrajectory", type(self.base).__name__)
-        shape = None
+        shape, n = None, self.base.n_joints
         for name in ("amplitude_scale", "frequency_scale", "phase"):
             a = np.array(getattr(self, name), dtype=float)
-            if a.ndim != 2 or a.shape[1] != N_JOINTS or (shape is not None and a.shape != shape):
-                raise bad(name, f"an array of shape (n_runs, {N_JOINTS}) like the others",
+            if a.ndim != 2 or a.shape[1] != n or (shape is not None and a.shape != shape):
+                raise bad(name, f"an array of shape (n_runs, {n}) like the others",
                           a.shape)
             if not np.all(np.isfinite(a)):
                 raise bad(name, "finite numbers", a[~np.isfinite(a)][0])
@@ -237,9 +248,9 @@ class ReferenceBatch:
     @classmethod
     def fixed(cls, base: SinusoidTrajectory, n_runs: int) -> ReferenceBatch:
         """``n_runs`` runs that all follow ``base`` itself (factors 1, ``phase_deg``)."""
-        ones = np.ones((n_runs, N_JOINTS))
+        ones = np.ones((n_runs, base.n_joints))
         return cls(base, ones, ones, np.broadcast_to(np.deg2rad(base.phase_deg),
-                                                     (n_runs, N_JOINTS)))
+                                                     (n_runs, base.n_joints)))
 
     @staticmethod
     def concatenate(batches: Sequence[ReferenceBatch]) -> ReferenceBatch:
@@ -298,13 +309,13 @@ class ReferenceBatch:
 
     def columns(self) -> dict[str, np.ndarray]:
         """Each run's parameters by column name, arrays of shape (n_runs,):
-        ``ref_amplitude_scale1..6``, ``ref_frequency_scale1..6`` (dimensionless),
-        ``ref_phase_deg1..6`` (deg)."""
+        ``ref_amplitude_scale1..n``, ``ref_frequency_scale1..n`` (dimensionless),
+        ``ref_phase_deg1..n`` (deg)."""
         out: dict[str, np.ndarray] = {}
         for key, arr in (("ref_amplitude_scale", self.amplitude_scale),
                          ("ref_frequency_scale", self.frequency_scale),
                          ("ref_phase_deg", np.rad2deg(self.phase))):
-            for j in range(N_JOINTS):
+            for j in range(self.base.n_joints):
                 out[f"{key}{j + 1}"] = arr[:, j]
         return out
 

@@ -197,3 +197,19 @@ def test_failure_mid_run_leaves_nothing(tiny_config, tmp_path, monkeypatch):
     with pytest.raises(RuntimeError):
         main(["diagnose", "--config", str(cfg), "--samples", "2000", "--out", str(out)])
     assert not out.exists()
+
+
+@pytest.mark.parametrize(("robot", "n"), [("ur5", 6), ("panda", 7)])
+def test_tiny_diagnose_of_another_robot(tiny_config, tmp_path, capsys, robot, n):
+    out = tmp_path / "out"
+    rc = main(["diagnose", "--robot", robot, "--config", str(tiny_config), "--samples", "800",
+               "--seed", "2", "--out", str(out)])
+    assert rc == 0
+    assert "Table 3" in capsys.readouterr().out
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["robot"] == robot and len(m["features"]) == 2 * n
+    assert m["features"][n] == "E_tau1"
+    assert m["dataset"]["motion"]["base"]["offset_deg"].__len__() == n
+    assert f'name = "{robot}"' in (out / "config.toml").read_text()
+    for name in ("VSO", "ANHVSO"):
+        assert np.asarray(m["observers"][name]["confusion"]).shape == (4, 4)

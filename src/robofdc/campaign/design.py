@@ -47,12 +47,13 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from robofdc.config import SCENARIO_SECTIONS, as_dict, build_sections, read_toml
+from robofdc.config import (SCENARIO_SECTIONS, as_dict, build_sections, override, read_toml,
+                            scenario_from_sections, with_robot_defaults)
 from robofdc.errors import ConfigError, bad
 from robofdc.faults import FAULT_KINDS
 from robofdc.params import (check_bool, check_choice, check_int, check_real, param,
                             set_field)
-from robofdc.scenario import Scenario
+from robofdc.scenario import Scenario, check_joint_count
 
 #: Design kinds.
 DESIGNS: tuple[str, ...] = ("grid", "random")
@@ -137,7 +138,7 @@ SWEEP_KEYS: dict[str, SweepKey] = {
     "noise_torque_Nm": SweepKey("noise", "torque_Nm", "N*m", "real",
                                 "torque-noise std, every joint"),
     "fault_kind": SweepKey("fault", "kind", "-", "choice", " | ".join(FAULT_KINDS)),
-    "fault_joint": SweepKey("fault", "joint", "-", "int", "faulty joint, 1..6"),
+    "fault_joint": SweepKey("fault", "joint", "-", "int", "faulty joint, 1..n"),
     "fault_scale": SweepKey(None, "scale", "-", "real",
                             "multiplies [fault] actuator_Nm and sensor_deg"),
     "actuator_Nm": SweepKey("fault", "actuator_Nm", "N*m", "real", "actuator fault torque"),
@@ -206,7 +207,8 @@ def _check_value(key: str, value: Any, base: Mapping[str, Any]) -> Any:
     if spec.kind == "choice":
         return check_choice(where, value, FAULT_KINDS)
     if spec.kind == "int":
-        v = check_int(where, value, low=1, high=6)
+        # the joints of the robot (the sections' per-joint lists have its count)
+        v = check_int(where, value, low=1, high=base["trajectory"].n_joints)
     else:
         v = check_real(where, value)
     if spec.section is None:
@@ -324,7 +326,9 @@ def build_campaign(doc: Mapping[str, Any]) -> Campaign:
     sweep_doc = doc.pop("sweep", {})
     if not isinstance(sweep_doc, Mapping):
         raise bad("sweep", "a TOML table [sweep]", sweep_doc)
+    n_joints = with_robot_defaults(doc, campaign_schema())
     sections = build_sections(doc, campaign_schema())
+    check_joint_count(scenario_from_sections(sections), n_joints)
     settings: CampaignSettings = sections.pop("campaign")
     for key in sweep_doc:
         if key not in SWEEP_KEYS:
@@ -409,6 +413,10 @@ def check_time_base(campaign: Campaign) -> None:
                       f"[{lo_ok:g}, {hi_ok:g}] s", onset)
 
 
-def load_campaign(path: str | Path) -> Campaign:
-    """Read and validate a campaign TOML file (:func:`build_campaign`)."""
-    return build_campaign(read_toml(path))
+def load_campaign(path: str | Path, robot: Mapping[str, str] | None = None) -> Campaign:
+    """Read and validate a campaign TOML file (:func:`build_campaign`); ``robot``:
+    ``[robot]`` keys that win over the file's (``--robot``)."""
+    doc = read_toml(path)
+    if robot:
+        override(doc, "robot", robot)
+    return build_campaign(doc)

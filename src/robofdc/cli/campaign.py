@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from robofdc.cli.common import add_robot_flag, robot_overrides
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("campaign", help="robustness campaign over scenario parameters (Dask)")
@@ -14,6 +16,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, required=True,
                    help="output directory (shards, setup, campaign_metrics.json, figures); "
                    "rerun the same command to resume")
+    add_robot_flag(p)
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="existing Dask scheduler, tcp://host:port (default: start a "
                    "LocalCluster)")
@@ -32,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
     if args.scheduler is not None and not args.scheduler.strip():
         raise bad("--scheduler", "a scheduler address such as tcp://127.0.0.1:8786",
                   args.scheduler)
-    campaign = load_campaign(args.config)
+    campaign = load_campaign(args.config, robot=robot_overrides(args))
     check_out_dir(campaign, args.out)
 
     def say(msg: str) -> None:

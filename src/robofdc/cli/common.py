@@ -22,12 +22,30 @@ def int_arg(name: str):
     return parse
 
 
+def add_robot_flag(p: argparse.ArgumentParser) -> None:
+    """``--robot NAME|FILE.urdf`` (overrides ``[robot]``)."""
+    p.add_argument("--robot", metavar="NAME|FILE.urdf",
+                   help="robot: puma560 (default) | ur5 | ur10 | panda, or a URDF file")
+
+
+def robot_overrides(args: argparse.Namespace) -> dict[str, str]:
+    """The ``[robot]`` keys ``--robot`` gives: a name, or a URDF path (a value that ends
+    in ``.urdf`` or names a directory part); empty without the flag."""
+    value = getattr(args, "robot", None)
+    if value is None:
+        return {}
+    if value.lower().endswith(".urdf") or "/" in value or "\\" in value:
+        return {"urdf": value}
+    return {"name": value, "urdf": ""}
+
+
 def add_scenario_flags(p: argparse.ArgumentParser) -> None:
     """``--config`` and the scenario flags of ``robofdc simulate`` (shared by commands)."""
     from robofdc.faults import FAULT_KINDS
     p.add_argument("--config", type=Path, help="TOML configuration (keys: `robofdc config`)")
+    add_robot_flag(p)
     p.add_argument("--fault", choices=FAULT_KINDS, help="fault type")
-    p.add_argument("--joint", type=int, help="faulty joint, 1..6")
+    p.add_argument("--joint", type=int, help="faulty joint, 1..n")
     p.add_argument("--magnitude", help="fault size: N*m (actuator), deg (sensor), "
                    "'N*m,deg' (actuator-sensor)")
     p.add_argument("--onset", type=float, help="fault onset, s")
@@ -76,6 +94,7 @@ def scenario_overrides(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
                        "runs": getattr(args, "runs", None),
                        "seed": getattr(args, "seed", None)},
         "fault": fault_overrides(args),
+        "robot": robot_overrides(args),
     }
 
 

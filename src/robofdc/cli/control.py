@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from robofdc.cli.common import add_robot_flag
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("control", help="fault-tolerant control: VSC..AMFBVSC under faults")
@@ -13,7 +15,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="comma list among VSC,BVSC,FBVSC,MFBVSC,AMFBVSC")
     p.add_argument("--fault", default="all",
                    help="actuator, sensor, actuator-sensor or all (the normal run is always added)")
-    p.add_argument("--joint", type=int, help="faulty joint, 1..6")
+    add_robot_flag(p)
+    p.add_argument("--joint", type=int, help="faulty joint, 1..n")
     p.add_argument("--onset", type=float, help="fault onset, s")
     p.add_argument("--duration", type=float, help="simulated time per run, s")
     p.add_argument("--seed", type=int, help="noise seed")
@@ -24,7 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from robofdc.cli.common import progress_bar
+    from robofdc.cli.common import progress_bar, robot_overrides
     from robofdc.config import SCENARIO_SECTIONS, load_scenario
     from robofdc.control.registry import parse_controllers
     from robofdc.errors import bad
@@ -36,7 +39,8 @@ def run(args: argparse.Namespace) -> int:
     if args.out.exists() and not args.out.is_dir():
         raise bad("--out", "a directory", str(args.out))
     overrides = {"simulation": {"duration_s": args.duration, "seed": args.seed},
-                 "fault": {"joint": args.joint, "onset_s": args.onset}}
+                 "fault": {"joint": args.joint, "onset_s": args.onset},
+                 "robot": robot_overrides(args)}
     schema = {**SCENARIO_SECTIONS, **CONFIG_SECTIONS, **OBS_SECTIONS}
     scenario, sections = load_scenario(args.config, overrides, schema)
     network = None

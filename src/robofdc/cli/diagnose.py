@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from robofdc.cli.common import int_arg
+from robofdc.cli.common import add_robot_flag, int_arg, robot_overrides
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -15,6 +15,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "(paper Table 3, Figs. 3-7)")
     p.add_argument("--config", type=Path, help="TOML configuration: scenario sections, "
                    "[observers], [diagnosis] (keys: `robofdc config`)")
+    add_robot_flag(p)
     p.add_argument("--samples", default=QUICK_SAMPLES, type=int_arg("--samples"),
                    help=f"total samples (windows), a multiple of 4; default {QUICK_SAMPLES} "
                    "(quick); 2000000 is paper scale")
@@ -34,8 +35,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--load-model", type=Path, metavar="PATH",
                    help="classify --input with a saved model instead of training one")
     p.add_argument("--input", type=Path, metavar="LOG",
-                   help="recorded log (.parquet or .csv: t, q1..q6 or y1..y6, tau1..tau6 or "
-                   "tau_meas1..6) to classify window by window (needs --load-model)")
+                   help="recorded log (.parquet or .csv: t, q1..qn or y1..yn, tau1..taun or "
+                   "tau_meas1..n) to classify window by window (needs --load-model)")
     p.add_argument("--observer", default=None,
                    help="with --load-model: observer whose SVM predicts (default ANHVSO) "
                    "or all")
@@ -63,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     samples = check_samples(args.samples)
     if args.out.exists() and not args.out.is_dir():
         raise bad("--out", "a directory", str(args.out))
-    overrides = {"simulation": {"seed": args.seed}}
+    overrides = {"simulation": {"seed": args.seed}, "robot": robot_overrides(args)}
     scenario, sections = load_scenario(args.config, overrides, config_schema())
     settings = sections["diagnosis"]
     kernels = check_kernels("--kernel", settings.kernels if args.kernel is None else args.kernel,
@@ -96,7 +97,7 @@ def _run_load_model(args: argparse.Namespace) -> int:
         raise bad("--load-model", "--input LOG as well (the log to classify)",
                   str(args.load_model))
     for flag, value in (("--config", args.config), ("--save-model", args.save_model),
-                        ("--seed", args.seed)):
+                        ("--seed", args.seed), ("--robot", args.robot)):
         if value is not None:
             raise bad(flag, "no value with --load-model (the model holds its configuration)",
                       str(value))

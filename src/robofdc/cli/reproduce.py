@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from robofdc.cli.common import int_arg
+from robofdc.cli.common import add_robot_flag, int_arg, robot_overrides
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,6 +19,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int_arg("--seed"), default=0, help="seed of every draw")
     p.add_argument("--config", type=Path, help="TOML configuration: scenario sections, "
                    "[observers], [diagnosis], [control] (keys: `robofdc config`)")
+    add_robot_flag(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
 
@@ -29,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
 
     scale_plan(args.scale)  # refuse a bad scale before any work
     metrics = reproduce(args.out, scale=args.scale, seed=args.seed, config=args.config,
-                        progress=not args.no_progress)
+                        progress=not args.no_progress, robot=robot_overrides(args))
     print(summary_table(metrics))
     print(f"report: {metrics['report_path']}")
     failed = [n for n, s in metrics["stages"].items() if s.get("status") == "failed"]

@@ -27,7 +27,7 @@ import numpy as np
 from robofdc.diagnosis.design import REFERENCE_SEED_KEY, RunDesign, design_runs
 from robofdc.diagnosis.settings import OBSERVERS, DiagnosisSettings
 from robofdc.faults import CLASSES, FaultSpec
-from robofdc.features import FEATURE_NAMES, energy_at, residual_channels
+from robofdc.features import energy_at, feature_names, residual_channels
 from robofdc.scenario import Scenario, build_models
 from robofdc.seeds import sub_seed
 from robofdc.trajectory import REFERENCE_UNITS, ReferenceBatch
@@ -65,8 +65,9 @@ class Dataset(NamedTuple):
 
     Attributes
     ----------
-    features : dict of str -> ndarray of shape (n_samples, 12), float32
-        Residual energies per observer (columns :data:`FEATURE_NAMES`).
+    features : dict of str -> ndarray of shape (n_samples, 2 n_joints), float32
+        Residual energies per observer (columns
+        :func:`~robofdc.features.feature_names`).
     label, run, start : ndarray of shape (n_samples,)
     fault_joint : ndarray of shape (n_samples,), int8
         Faulty joint of the sample's run (0 for normal samples).
@@ -88,6 +89,11 @@ class Dataset(NamedTuple):
     examples: dict
     timings: dict
     observers: dict | None = None
+
+    @property
+    def n_joints(self) -> int:
+        """The robot's joint count (half the feature columns)."""
+        return next(iter(self.features.values())).shape[1] // 2
 
 
 def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: int, seed: int,
@@ -155,7 +161,7 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
                      for k in FAULT_KINDS_ORDER]
     ex_res = None
     n = design.run.shape[0]
-    feats = {name: np.empty((n, len(FEATURE_NAMES)), dtype=np.float32) for name in names}
+    feats = {name: np.empty((n, 2 * plant.n_joints), dtype=np.float32) for name in names}
     bounds = np.searchsorted(design.run, np.arange(0, len(design.specs) + 1))
     sim_s = obs_s = 0.0
     chunk = settings.chunk_runs
@@ -248,7 +254,7 @@ def dataset_columns(data: Dataset) -> dict[str, np.ndarray]:
         for name, per_run in data.design.references.columns().items():
             cols[name] = per_run.astype(np.float32)[data.run]
     for name, X in data.features.items():
-        for k, f in enumerate(FEATURE_NAMES):
+        for k, f in enumerate(feature_names(X.shape[1] // 2)):
             cols[f"{name}.{f}"] = X[:, k]
     return cols
 
@@ -301,9 +307,9 @@ def read_dataset(path: str | Path) -> tuple[dict[str, np.ndarray], np.ndarray, n
 
     Returns
     -------
-    features : dict of str -> ndarray of shape (n_samples, 12)
-        Per observer of :data:`~robofdc.diagnosis.settings.OBSERVERS` whose 12 columns
-        are all present.
+    features : dict of str -> ndarray of shape (n_samples, 2 n_joints)
+        Per observer of :data:`~robofdc.diagnosis.settings.OBSERVERS` whose ``2 n``
+        columns ``E_pos1..n``, ``E_tau1..n`` are all present.
     label : ndarray of shape (n_samples,), int8
     run : ndarray of shape (n_samples,), int64
     """
@@ -313,8 +319,9 @@ def read_dataset(path: str | Path) -> tuple[dict[str, np.ndarray], np.ndarray, n
     label = table.column("label").to_numpy().astype(np.int8)
     run = table.column("run").to_numpy().astype(np.int64)
     feats = {}
+    n_joints = sum(1 for c in names if c.startswith(f"{OBSERVERS[0]}.E_pos"))
     for obs in OBSERVERS:
-        cols = [f"{obs}.{f}" for f in FEATURE_NAMES]
+        cols = [f"{obs}.{f}" for f in feature_names(n_joints or 6)]
         if all(c in names for c in cols):
             feats[obs] = np.stack([table.column(c).to_numpy() for c in cols], axis=1)
     return feats, label, run

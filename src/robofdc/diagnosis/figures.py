@@ -56,7 +56,8 @@ def plot_residuals(examples: Mapping[str, Any], name: str, path, dt: float) -> N
 def plot_energies(features: Mapping[str, np.ndarray], label: np.ndarray, path) -> None:
     """Fig. 6: per observer, position and torque energies per joint and class.
 
-    ``features``: observer -> ndarray of shape (n_samples, 12) (rad^2, then (N*m)^2);
+    ``features``: observer -> ndarray of shape (n_samples, 2 n_joints) (rad^2, then
+    (N*m)^2);
     ``label``: class index per sample, shape (n_samples,).
     """
     import matplotlib
@@ -66,17 +67,18 @@ def plot_energies(features: Mapping[str, np.ndarray], label: np.ndarray, path) -
     styles = {0: ("-", "o"), 1: ("--", "s"), 2: (":", "^"), 3: ("-.", "D")}
     fig, axes = plt.subplots(len(names), 2, figsize=(11, 2.8 * len(names)), squeeze=False)
     fig.subplots_adjust(left=0.1, right=0.98, bottom=0.06, top=0.94, wspace=0.25, hspace=0.6)
-    joints = np.arange(1, 7)
     for i, name in enumerate(names):
         X = features[name]
+        n = X.shape[1] // 2
+        joints = np.arange(1, n + 1)
         for k, (lo, unit, what) in enumerate(((0, "rad$^2$", "position"),
-                                               (6, "(N m)$^2$", "torque"))):
+                                               (n, "(N m)$^2$", "torque"))):
             ax = axes[i, k]
             for c, cls in enumerate(CLASSES):
                 m = label == c
                 if not m.any():
                     continue
-                q = np.quantile(X[m, lo:lo + 6].astype(float), [0.25, 0.5, 0.75], axis=0)
+                q = np.quantile(X[m, lo:lo + n].astype(float), [0.25, 0.5, 0.75], axis=0)
                 ls, mk = styles[c]
                 ax.errorbar(joints, q[1], yerr=[q[1] - q[0], q[2] - q[1]], ls=ls, marker=mk,
                             color=OBSERVER_COLORS.get(name, "k"), ms=4, capsize=2, lw=1,

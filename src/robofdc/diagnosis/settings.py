@@ -17,7 +17,7 @@ from typing import Any
 from robofdc.classify import BASELINES, KERNELS, LOSSES
 from robofdc.config import SCENARIO_SECTIONS, to_toml
 from robofdc.errors import bad
-from robofdc.faults import CLASSES
+from robofdc.faults import CLASSES, MAX_FAULT_JOINT
 from robofdc.params import (check_bool, check_choice, check_int, check_real, param,
                             set_field)
 from robofdc.scenario import Scenario
@@ -59,7 +59,8 @@ class DiagnosisSettings:
                         "(amplitude_scale, frequency_scale, random_phase) | fixed: every "
                         "run follows the [trajectory] reference itself")
     fault_joints: tuple[int, ...] = param((1, 2, 3, 4, 5, 6), "-",
-                                          "joints a fault is drawn on, uniformly, 1..6")
+                                          "joints a fault is drawn on, uniformly, 1..n "
+                                          "(other robots: all their joints)")
     min_runs_per_class: int = param(8, "-", "fewest runs per class (so that a split by run "
                                     "has several runs per class on each side)")
     random_sign: bool = param(True, "-", "draw each fault's sign at random (else positive)")
@@ -102,9 +103,9 @@ class DiagnosisSettings:
         if isinstance(joints, int) and not isinstance(joints, bool):
             joints = (joints,)
         if isinstance(joints, str) or not hasattr(joints, "__len__") or len(joints) == 0:
-            raise bad("fault_joints", "a non-empty list of joint numbers 1..6", self.fault_joints)
-        set_field(self, "fault_joints",
-                  tuple(check_int("fault_joints", j, low=1, high=6) for j in joints))
+            raise bad("fault_joints", "a non-empty list of joint numbers 1..n", self.fault_joints)
+        set_field(self, "fault_joints", tuple(check_int("fault_joints", j, low=1,
+                                                        high=MAX_FAULT_JOINT) for j in joints))
         set_field(self, "min_runs_per_class", check_int("min_runs_per_class",
                                                         self.min_runs_per_class, low=2))
         set_field(self, "random_sign", check_bool("random_sign", self.random_sign))
@@ -216,6 +217,10 @@ def check_references(scenario: Scenario, settings: DiagnosisSettings, *,
                                              scenario.trajectory.variation == "per-run")
     plant, _ = build_models(scenario)
     scenario.trajectory.check_limits(plant.q_min, plant.q_max, family=family)
+    n = plant.n_joints
+    if max(settings.fault_joints) > n:
+        raise bad("diagnosis.fault_joints", f"joint numbers 1..{n} (robot "
+                  f"{scenario.robot.label})", list(settings.fault_joints))
 
 
 def config_toml(scenario: Scenario, settings: DiagnosisSettings, gains=None) -> str:

@@ -204,9 +204,10 @@ def run_control_experiment(scenario: Scenario, settings: ControlSettings | None 
         cb = (lambda k, _n=name, _d=done: progress(_n, (_d + k) // parts)) if progress is not None else None
         ref = simulate(plant, ctl, references, normal_batch, progress=cb, seed=sim.seed, **kw)
         metrics[name] = _metrics(res, ref, conditions, dt, transient_s, onset,
-                                 chatter_cutoff_hz, scenario.fault.joint)
+                                 chatter_cutoff_hz, scenario.fault.joint, plant.tau_max)
         runs[name] = (res, ref)
-    meta = {"conditions": list(conditions), "fault_joints": list(scenario.fault.joint),
+    meta = {"robot": plant.name, "conditions": list(conditions),
+            "fault_joints": list(scenario.fault.joint),
             "onset_s": onset, "duration_s": sim.duration_s, "rate_hz": sim.rate_hz,
             "seed": sim.seed, "evaluation_window_s": [transient_s, sim.duration_s],
             "difference_window_s": [max(onset, transient_s), sim.duration_s],
@@ -278,7 +279,8 @@ def train_network_for(name: str, plant, nominal, settings: ControlSettings, scen
     return train_torque_network(nominal, res.y, res.tau_meas, dt, stride=8, max_iter=200)
 
 
-def _metrics(res, ref, conditions, dt, transient_s, onset, cutoff, fault_joints) -> dict:
+def _metrics(res, ref, conditions, dt, transient_s, onset, cutoff, fault_joints,
+             tau_max) -> dict:
     t = res.t
     win = t >= transient_s
     dwin = t >= max(onset, transient_s)
@@ -295,6 +297,8 @@ def _metrics(res, ref, conditions, dt, transient_s, onset, cutoff, fault_joints)
             "control_effort_Nm": np.sqrt((tau ** 2).mean(axis=0)),
             "max_abs_torque_Nm": np.abs(tau).max(axis=0),
             "chattering_index": chattering_index(tau, dt, cutoff),
+            # the whole run, start-up included: |tau| / effort limit (0 where none)
+            "peak_torque_over_limit": np.abs(res.tau[i]).max(axis=0) / tau_max,
         }
         m = {k: [float(x) for x in v] for k, v in m.items()}
         j = fault_joints[0] - 1
@@ -366,7 +370,7 @@ def plot_tracking(runs: dict, shown: Sequence[str], meta: dict, path: Path) -> N
     axes[0, 1].legend(loc="upper right", fontsize=8)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
-    fig.suptitle("Fault-tolerant control, PUMA 560 (paper Fig. 8)")
+    fig.suptitle(f"Fault-tolerant control, {meta.get('robot', 'PUMA 560')} (paper Fig. 8)")
     fig.savefig(path, dpi=110, format="png")
     plt.close(fig)
 

@@ -26,8 +26,8 @@ from robofdc.diagnosis import (PAPER_TABLE3, QUICK_SAMPLES, SPLITS, Dataset, Dia
                                plot_energies, plot_residuals, split_indices, split_summary)
 from robofdc.errors import bad
 from robofdc.faults import CLASSES
-from robofdc.features import FEATURE_NAMES
-from robofdc.io import atomic_outputs, write_table
+from robofdc.features import feature_names
+from robofdc.io import atomic_outputs, new_directory, write_table
 from robofdc.params import check_choice, check_int
 from robofdc.provenance import provenance
 from robofdc.scenario import Scenario
@@ -43,7 +43,7 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
     Parameters
     ----------
     scenario : Scenario
-        Time base, noise, model mismatch, fault magnitudes (``[fault]``), reference.
+        Robot, time base, noise, model mismatch, fault magnitudes, reference.
     settings : DiagnosisSettings
     samples : int
         Total samples (windows), a multiple of 4; 2,000,000 is paper scale.
@@ -55,18 +55,17 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
         model); every kernel's scores are under ``["kernels"][kernel]``.
     seed : int
     out_dir : path, optional
-        Where ``metrics.json``, ``table3.txt``, ``dataset.parquet`` and the figures go;
-        all are committed together (atomically) at the end, nothing if a stage fails.
+        Where ``metrics.json``, ``table3.txt``, ``dataset.parquet`` and the figures go,
+        committed together at the end (nothing if a stage fails).
     progress : callable, optional
         Called with one-line status messages.
     observer_factory : callable, optional
         Replaces the paper's observers (tests); see :func:`robofdc.diagnosis.generate_dataset`.
     gains : ObserverGains, optional
-        Observer gains (``[observers]`` section).
+        ``[observers]``.
     model_path : path, optional
-        Also save the trained pipeline (observers, network, SVMs trained on the
-        training split) there, in the :mod:`robofdc.persist` format; committed with
-        the other outputs.
+        Also save the trained pipeline (observers, network, SVMs of the training
+        split) there (:mod:`robofdc.persist`), committed with the other outputs.
 
     Returns
     -------
@@ -98,16 +97,14 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
             scenario, settings, data.observers, fitted, data.features, data.label, train,
             kernels[0], toml))
     metrics: dict[str, Any] = {
-        "robofdc_version": __version__,
-        "samples": samples, "split": split, "kernel": kernels[0], "kernels": list(kernels),
-        "seed": seed,
-        "classes": list(CLASSES), "features": list(FEATURE_NAMES),
+        "robofdc_version": __version__, "samples": samples, "split": split,
+        "kernel": kernels[0], "kernels": list(kernels), "seed": seed,
+        "robot": scenario.robot.label,
+        "classes": list(CLASSES), "features": list(feature_names(data.n_joints)),
         "dataset": {**split_summary(data, train, test, settings),
                     "motion": motion_summary(scenario, settings, data.design, seed)},
-        "observers": results,
-        "paper_table3_percent": PAPER_TABLE3,
-        "config": as_dict({"diagnosis": settings}),
-        "timings_s": timings,
+        "observers": results, "paper_table3_percent": PAPER_TABLE3,
+        "config": as_dict({"diagnosis": settings}), "timings_s": timings,
     }
     if out_dir is None:
         timings["total_s"] = time.perf_counter() - t_all
@@ -119,13 +116,8 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise bad("--out", "a directory", str(out))
-    created = not out.exists()
-    try:
+    with new_directory(out):
         _write_outputs(out, data, metrics, settings, toml, test, t_all, model_path, model_blob)
-    except BaseException:
-        if created and out.is_dir() and not any(out.iterdir()):
-            out.rmdir()  # atomic_outputs removed the temporaries; drop our empty dir
-        raise
     return metrics
 
 

@@ -163,20 +163,17 @@ def config_schema() -> dict[str, type]:
             **ctl_exp.CONFIG_SECTIONS}
 
 
-def load_config(config: str | Path | None, plan: ScalePlan, seed: int):
-    """Scenario and sections: defaults < scale plan < configuration file < ``seed``."""
-    from robofdc.config import build_sections, read_toml, scenario_from_sections
+def load_config(config: str | Path | None, plan: ScalePlan, seed: int,
+                robot: Mapping[str, str] | None = None):
+    """Scenario and sections: defaults (the robot's) < scale plan < configuration file <
+    ``seed`` and ``robot`` (``[robot]`` keys, the ``--robot`` flag)."""
+    from robofdc.config import override, read_toml, scenario_from_doc
     doc: dict[str, Any] = read_toml(config) if config is not None else {}
     for sec, values in plan.overrides.items():
-        table = dict(values)
-        if isinstance(doc.get(sec), Mapping):
-            table.update(doc[sec])
-        doc[sec] = table
-    sim = dict(doc.get("simulation", {})) if isinstance(doc.get("simulation", {}), Mapping) else {}
-    sim["seed"] = seed
-    doc["simulation"] = sim
-    sections = build_sections(doc, config_schema())
-    return scenario_from_sections(sections), sections
+        doc[sec] = {**values, **(doc[sec] if isinstance(doc.get(sec), Mapping) else {})}
+    override(doc, "simulation", {"seed": seed})
+    override(doc, "robot", robot or {})
+    return scenario_from_doc(doc, config_schema())
 
 
 # --- progress ---------------------------------------------------------------------------
@@ -343,7 +340,8 @@ class _Missing(Exception):
 # --- the pipeline -----------------------------------------------------------------------
 
 def reproduce(out_dir: str | Path, *, scale: str | ScalePlan = "quick", seed: int = 0,
-              config: str | Path | None = None, progress: bool = True) -> dict:
+              config: str | Path | None = None, progress: bool = True,
+              robot: Mapping[str, str] | None = None) -> dict:
     """Run the paper's pipeline end to end and write its report.
 
     Parameters
@@ -362,6 +360,8 @@ def reproduce(out_dir: str | Path, *, scale: str | ScalePlan = "quick", seed: in
         ``[control]`` (``robofdc config`` lists the keys). Its keys win over the scale's.
     progress : bool
         Progress bars (tqdm) and stage messages on stderr.
+    robot : mapping, optional
+        ``[robot]`` keys that win over the configuration's (``--robot``).
 
     Returns
     -------
@@ -391,7 +391,7 @@ def reproduce(out_dir: str | Path, *, scale: str | ScalePlan = "quick", seed: in
     final = Path(out_dir).absolute()
     if final.exists() and not final.is_dir():
         raise bad("--out", "a directory", str(out_dir))
-    scenario, sections = load_config(config, plan, seed)
+    scenario, sections = load_config(config, plan, seed, robot)
     check_samples(plan.samples)
     check_time_base(scenario, sections["diagnosis"])
     check_references(scenario, sections["diagnosis"], per_run_elsewhere=True)
