@@ -29,6 +29,7 @@ from robofdc.trajectory import N_JOINTS, SinusoidTrajectory
 #: Robots known by name (:data:`robofdc.robots.NAMES`; repeated here so that reading a
 #: configuration does not load Pinocchio).
 ROBOT_NAMES: tuple[str, ...] = ("puma560", "ur5", "ur10", "panda")
+_TITLES = {"puma560": "PUMA 560", "ur5": "UR5", "ur10": "UR10", "panda": "Franka Panda"}
 
 
 @dataclass(frozen=True)
@@ -154,6 +155,11 @@ class RobotSpec:
     def label(self) -> str:
         """What the robot is called in outputs: the name, or the URDF path."""
         return self.urdf or self.name
+
+    @property
+    def title(self) -> str:
+        """The robot's name in figure titles and reports."""
+        return self.urdf if self.urdf else _TITLES[self.name]
 
     @property
     def is_puma560(self) -> bool:

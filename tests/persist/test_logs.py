@@ -173,6 +173,25 @@ def test_malformed_log_one_line_exit_2_nothing_written(env, capsys, case, suffix
     assert not out.exists()
 
 
+def test_a_recording_of_another_robot_is_refused(env, capsys):
+    # a Panda recording (7 joints) against the PUMA 560 model the fixture saved
+    import json
+    import zipfile
+    with zipfile.ZipFile(env["model"]) as zf:
+        manifest = json.loads(zf.read("manifest.json"))
+    assert manifest["robot"] == "puma560" and manifest["n_joints"] == 6
+    assert len(manifest["features"]) == 12
+    log = env["dir"] / "panda.parquet"
+    assert main(["simulate", "--robot", "panda", "--duration", "0.2", "--out", str(log)]) == 0
+    capsys.readouterr()
+    rc, out = _diagnose(env, log)
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1, err
+    assert err.startswith("robofdc: error: --input: expected joint columns numbered 1..6 "
+                          "(the model's joints)"), err
+    assert not out.exists()
+
+
 def test_unreadable_inputs(env, capsys):
     for log, words in ((env["dir"] / "nope.parquet", "existing log"),
                        (env["dir"] / "log.txt", "ending in .parquet or .csv")):

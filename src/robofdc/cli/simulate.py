@@ -10,7 +10,7 @@ from robofdc.cli.common import (add_scenario_flags, check_output_path, progress_
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("simulate", help="closed-loop PUMA 560 runs with faults")
+    p = sub.add_parser("simulate", help="closed-loop robot runs with faults (PUMA 560 by default)")
     add_scenario_flags(p)
     p.add_argument("--out", type=Path, help="Parquet file for the recorded runs and labels")
     p.add_argument("--plot", type=Path, help="PNG: normal vs faulty position and torque")

@@ -466,7 +466,7 @@ def reproduce(out_dir: str | Path, *, scale: str | ScalePlan = "quick", seed: in
                 figures[FIGURE_FILES[key]] = dst
         metrics: dict[str, Any] = {
             "schema": "robofdc.reproduce/1",
-            "scale": plan.name, "seed": seed,
+            "scale": plan.name, "seed": seed, "robot": scenario.robot.title,
             "plan": jsonable(dataclasses.asdict(plan)),
             "stages": stages,
             **jsonable(result),

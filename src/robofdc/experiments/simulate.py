@@ -130,7 +130,7 @@ def normal_vs_faulty(scenario: Scenario, path: str | Path,
     faulty = run_scenario(scenario, fault=f, runs=2, progress=lambda k: tick(n + k))
     joints = ",".join(map(str, f.joint))
     plot_normal_vs_faulty(normal, faulty, path,
-                          f"PUMA 560: normal vs {f.kind} fault on joint(s) {joints} at "
+                          f"{scenario.robot.title}: normal vs {f.kind} fault on joint(s) {joints} at "
                           f"{f.onset_s:g} s (paper Fig. 2)")
     after = normal.t >= f.onset_s
     dq = np.abs(faulty.q[0, after] - normal.q[0, after])
@@ -159,5 +159,5 @@ def run_simulate_command(scenario: Scenario, out: Path | None, plot: Path | None
             f = scenario.fault
             what = "normal" if f.kind == "none" else (
                 f"{f.kind} fault on joint(s) {','.join(map(str, f.joint))} at {f.onset_s:g} s")
-            plot_normal_vs_faulty(normal, res, outs.path(plot), f"PUMA 560, {what}")
+            plot_normal_vs_faulty(normal, res, outs.path(plot), f"{scenario.robot.title}, {what}")
     return res

@@ -380,7 +380,8 @@ def render(metrics: Mapping[str, Any], figures: Mapping[str, str | Path]) -> str
     """
     figures = {k: Path(v) for k, v in figures.items()}
     title = (f"robofdc reproduction report: SVM-based ANHVSO fault diagnosis and "
-             f"fault-tolerant control of a PUMA 560 ({metrics.get('scale')} scale, "
+             f"fault-tolerant control, {metrics.get('robot', 'PUMA 560')} "
+             f"({metrics.get('scale')} scale, "
              f"seed {metrics.get('seed')})")
     parts = [
         "<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
