@@ -100,3 +100,16 @@ def test_random_range_errors():
     doc["sweep"] = {"noise_position_deg": {"lo": 0.0}}
     with pytest.raises(ConfigError, match=r"^sweep\.noise_position_deg"):
         build_campaign(doc)
+
+
+def test_a_campaign_on_another_robot_follows_its_joints():
+    doc = _doc()
+    doc["robot"] = {"name": "panda"}
+    doc["sweep"] = {"fault_joint": [1, 7], "noise_torque_Nm": [0.05]}
+    c = build_campaign(doc)
+    sc = point_scenario(c, c.points[1])
+    assert sc.robot.name == "panda" and sc.fault.joint == (7,)
+    assert sc.noise.torque_Nm == (0.05,) * 7 and sc.trajectory.n_joints == 7
+    doc["sweep"] = {"fault_joint": [8]}
+    with pytest.raises(ConfigError, match=r"^sweep\.fault_joint: expected an integer <= 7"):
+        build_campaign(doc)
