@@ -42,9 +42,10 @@ import numpy as np
 
 from robofdc.faults import ACTUATOR_DEFAULT_NM
 from robofdc.robots import RobotModel, puma560
+from robofdc.trajectory import SinusoidTrajectory
 
-__all__ = ["AMPLITUDE_CAP_DEG", "AMPLITUDE_FRACTION", "SPEED_FRACTION", "gravity_scale",
-           "reference", "robot_defaults"]
+__all__ = ["AMPLITUDE_CAP_DEG", "AMPLITUDE_FRACTION", "PUMA_DEFAULTS", "SPEED_FRACTION",
+           "gravity_scale", "reference", "robot_defaults"]
 
 #: Reference amplitude as a fraction of each joint's half-range.
 AMPLITUDE_FRACTION = 0.25
@@ -57,10 +58,11 @@ SPEED_FRACTION = 0.5
 _FAMILY_TOP = 1.25
 #: Poses drawn (seed 0) inside the joint limits for the gravity torque scale.
 _POSES = 256
-#: The PUMA 560 gains that the rules scale (their sections' defaults).
-_PUMA = {"position_noise_deg": 0.001, "torque_noise_Nm": 0.01, "vso_mu3": 50.0, "hvso_lipschitz": 100.0,
-         "nhvso_lipschitz": 30.0, "fuzzy_u_gain": 1.0, "fuzzy_pi_limit_Nm": 30.0}
-_PUMA_QN_DEG = (0.0, 45.0, -180.0, 0.0, 45.0, 0.0)  # the PUMA 560 reference centre
+#: The PUMA 560 defaults that the rules scale: their sections' defaults, on higher
+#: floors ([noise], [observers], [control]; a test checks that they agree).
+PUMA_DEFAULTS = {"position_noise_deg": 0.001, "torque_noise_Nm": 0.01, "vso_mu3": 50.0,
+                 "hvso_lipschitz": 100.0, "nhvso_lipschitz": 30.0, "fuzzy_u_gain": 1.0,
+                 "fuzzy_pi_limit_Nm": 30.0}
 
 
 def reference(robot: RobotModel) -> dict[str, tuple[float, ...]]:
@@ -106,20 +108,20 @@ def robot_defaults(robot: RobotModel) -> dict[str, dict[str, Any]]:
     puma = puma560(motor_inertia=True, friction=True)
     r = gravity_scale(robot) / gravity_scale(puma)
     rho = (_inverse_inertia(robot, np.deg2rad(ref["offset_deg"]))
-           / _inverse_inertia(puma, np.deg2rad(_PUMA_QN_DEG)))
+           / _inverse_inertia(puma, np.deg2rad(SinusoidTrajectory().offset_deg)))
     a = r * rho
     n = robot.n_joints
     tau_floor = float(np.min(robot.tau_max))
     return {
         "trajectory": ref,
         "fault": {"actuator_Nm": _sig(ACTUATOR_DEFAULT_NM * r)},
-        "noise": {"position_deg": (_PUMA["position_noise_deg"],) * n,
-                  "torque_Nm": (_sig(_PUMA["torque_noise_Nm"] * r),) * n},
-        "observers": {"vso_mu3": _sig(_PUMA["vso_mu3"] / rho),
-                      "hvso_lipschitz": _sig(_PUMA["hvso_lipschitz"] * a),
-                      "nhvso_lipschitz": _sig(_PUMA["nhvso_lipschitz"] * a)},
-        "control": {"fuzzy_u_gain": _sig(_PUMA["fuzzy_u_gain"] / rho),
-                    "fuzzy_pi_limit_Nm": _sig(min(_PUMA["fuzzy_pi_limit_Nm"] / rho,
+        "noise": {"position_deg": (PUMA_DEFAULTS["position_noise_deg"],) * n,
+                  "torque_Nm": (_sig(PUMA_DEFAULTS["torque_noise_Nm"] * r),) * n},
+        "observers": {"vso_mu3": _sig(PUMA_DEFAULTS["vso_mu3"] / rho),
+                      "hvso_lipschitz": _sig(PUMA_DEFAULTS["hvso_lipschitz"] * a),
+                      "nhvso_lipschitz": _sig(PUMA_DEFAULTS["nhvso_lipschitz"] * a)},
+        "control": {"fuzzy_u_gain": _sig(PUMA_DEFAULTS["fuzzy_u_gain"] / rho),
+                    "fuzzy_pi_limit_Nm": _sig(min(PUMA_DEFAULTS["fuzzy_pi_limit_Nm"] / rho,
                                                   0.25 * tau_floor))},
         "diagnosis": {"fault_joints": tuple(range(1, n + 1))},
     }

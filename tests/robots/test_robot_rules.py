@@ -24,7 +24,17 @@ def panda():
 
 
 def test_puma560_defaults_are_the_sections_own():
+    from robofdc.control.gains import ControlSettings
+    from robofdc.observers import ObserverGains
+    from robofdc.robot_rules import PUMA_DEFAULTS
     scenario, sections = load_scenario(None, {}, config_schema())
+    # the values the rules scale are the sections' defaults
+    obs, ctl = ObserverGains(), ControlSettings()
+    assert PUMA_DEFAULTS == {
+        "position_noise_deg": scenario.noise.position_deg[0],
+        "torque_noise_Nm": scenario.noise.torque_Nm[0], "vso_mu3": obs.vso_mu3,
+        "hvso_lipschitz": obs.hvso_lipschitz, "nhvso_lipschitz": obs.nhvso_lipschitz,
+        "fuzzy_u_gain": ctl.fuzzy_u_gain, "fuzzy_pi_limit_Nm": ctl.fuzzy_pi_limit_Nm}
     assert scenario == Scenario()
     assert scenario.robot.is_puma560 and scenario.trajectory.offset_deg[2] == -180.0
     assert sections["observers"].hvso_lipschitz == 100.0

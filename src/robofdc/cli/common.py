@@ -30,11 +30,11 @@ def add_robot_flag(p: argparse.ArgumentParser) -> None:
 
 def robot_overrides(args: argparse.Namespace) -> dict[str, str]:
     """The ``[robot]`` keys ``--robot`` gives: a name, or a URDF path (a value that ends
-    in ``.urdf`` or names a directory part); empty without the flag."""
+    in ``.urdf``, has a directory part or names an existing file); empty without it."""
     value = getattr(args, "robot", None)
     if value is None:
         return {}
-    if value.lower().endswith(".urdf") or "/" in value or "\\" in value:
+    if value.lower().endswith(".urdf") or "/" in value or "\\" in value or Path(value).is_file():
         return {"urdf": value}
     return {"name": value, "urdf": ""}
 

@@ -130,8 +130,8 @@ def normal_vs_faulty(scenario: Scenario, path: str | Path,
     faulty = run_scenario(scenario, fault=f, runs=2, progress=lambda k: tick(n + k))
     joints = ",".join(map(str, f.joint))
     plot_normal_vs_faulty(normal, faulty, path,
-                          f"{scenario.robot.title}: normal vs {f.kind} fault on joint(s) {joints} at "
-                          f"{f.onset_s:g} s (paper Fig. 2)")
+                          f"{scenario.robot.title}: normal vs {f.kind} fault on joint(s) "
+                          f"{joints} at {f.onset_s:g} s (paper Fig. 2)")
     after = normal.t >= f.onset_s
     dq = np.abs(faulty.q[0, after] - normal.q[0, after])
     dtau = np.abs(faulty.tau[0, after] - normal.tau[0, after])
