@@ -142,7 +142,8 @@ class RobotSpec:
 
     name: str = param("puma560", "-", "puma560 | ur5 | ur10 | panda (ignored with urdf)")
     urdf: str = param("", "-", "path of a URDF file (revolute joints with limits, one "
-                      "serial chain); empty: the robot name")
+                      "serial chain; relative to the working directory); empty: the "
+                      "robot name")
 
     def __post_init__(self) -> None:
         if not isinstance(self.urdf, str):

@@ -74,11 +74,10 @@ def test_robot_from_a_configuration_file(tmp_path, capsys):
     assert f'urdf = "{path}"' in table.schema.metadata[b"robofdc.config"].decode()
 
 
-@pytest.mark.slow
 def test_panda_control_all_five_controllers_finite_within_effort_limits(tmp_path):
     out = tmp_path / "ctl"
     rc = main(["control", "--robot", "panda", "--fault", "actuator", "--joint", "7",
-               "--duration", "0.6", "--onset", "0.5", "--out", str(out)])
+               "--duration", "0.7", "--onset", "0.55", "--out", str(out)])
     assert rc == 0
     metrics = json.loads((out / "control_metrics.json").read_text())
     assert list(metrics) == ["VSC", "BVSC", "FBVSC", "MFBVSC", "AMFBVSC"]
