@@ -89,3 +89,20 @@ def test_panda_control_all_five_controllers_finite_within_effort_limits(tmp_path
             # the whole run, start-up included: |tau| <= tau_max on every joint
             assert max(m["peak_torque_over_limit"]) <= 1.0, (name, fault)
             assert np.all(np.asarray(m["max_abs_torque_Nm"]) <= tau_max)
+
+
+def test_campaign_takes_robot_too(tmp_path, capsys):
+    from robofdc.campaign.design import load_campaign
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('[simulation]\nduration_s = 1.2\n[fault]\nonset_s = 0.7\n'
+                   '[diagnosis]\nwarmup_s = 0.4\nwindow_s = 0.1\nonset_min_s = 0.5\n'
+                   'onset_max_s = 0.9\n[campaign]\ndesign = "grid"\n'
+                   '[sweep]\nfault_joint = [7]\n')
+    c = load_campaign(cfg, robot={"name": "panda", "urdf": ""})
+    assert c.sections["robot"].name == "panda" and c.sections["noise"].n_joints == 7
+    make, pattern = BAD_ROBOTS["prismatic"]
+    out = tmp_path / "out"
+    rc = main(["campaign", str(cfg), "--robot", str(make(tmp_path)), "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "\n" not in err and __import__("re").search(pattern, err), err
+    assert not out.exists()
