@@ -32,9 +32,9 @@ def _ref(q, n=6):
     return Reference(np.asarray(q, float), np.zeros(n), np.zeros(n))
 
 
-def _est(n_runs, fault=0.0, vel=0.0):
+def _est(n_runs, fault=0.0, vel=0.0, model_torque=0.0):
     z = np.zeros((n_runs, 6))
-    return ObserverOutput(z, z + vel, z + fault, z, z)
+    return ObserverOutput(z, z + vel, z + fault, z, z, z + model_torque)
 
 
 def test_registry_names_and_parse():
@@ -115,7 +115,7 @@ def test_sensor_offset_jump_is_estimated_and_removed(models):
 
 def test_compensation_adds_the_observer_network(models):
     # Theta_hat is what nominal model + network leave unexplained: the compensated
-    # disturbance is Theta_hat + tau_nn(x1_hat, x2_hat)
+    # disturbance is Theta_hat + tau_nn, the network torque the observer's step used
     from robofdc.observers import TorqueNetwork
     _, nom = models
     q = np.array([[0.1, 0.7, -3.0, 0.2, 0.5, 0.1]])
@@ -123,8 +123,9 @@ def test_compensation_adds_the_observer_network(models):
     net = TorqueNetwork(*z.arrays()[:6], np.full(6, 2.0), *z.arrays()[7:])  # tau_nn = 2 N*m
     og = ObserverFeedbackGains(compensate_fault=True, fault_highpass_hz=0.0)
     plain, with_net = MFBVSC(nom, observer=og), MFBVSC(nom, observer=og, network=net)
-    _, t0 = plain.step(plain.init(q, _ref(q[0]), DT), q, _ref(q[0]), _est(1, fault=1.0), DT)
-    _, t1 = with_net.step(with_net.init(q, _ref(q[0]), DT), q, _ref(q[0]), _est(1, fault=1.0), DT)
+    est = _est(1, fault=1.0, model_torque=2.0)
+    _, t0 = plain.step(plain.init(q, _ref(q[0]), DT), q, _ref(q[0]), est, DT)
+    _, t1 = with_net.step(with_net.init(q, _ref(q[0]), DT), q, _ref(q[0]), est, DT)
     np.testing.assert_allclose(t0 - t1, 2.0 * lowpass_alpha(50.0, DT), atol=1e-12)
     with pytest.raises(ConfigError, match="real-time"):
         RealTimeLoop(with_net, None, DT, q[0], np.zeros(6))
@@ -268,7 +269,7 @@ def test_batch_rows_equal_single_runs(models, name):
     rng = np.random.default_rng(3)
     q_ref = np.array([0.1, 0.7, -3.0, 0.2, 0.5, 0.1])
     ys = q_ref + 1e-3 * rng.standard_normal((3, 20, 6))
-    est = ObserverOutput(*(0.1 * rng.standard_normal((5, 3, 20, 6))))
+    est = ObserverOutput(*(0.1 * rng.standard_normal((6, 3, 20, 6))))
     ref = _ref(q_ref)
     sb = ctl.init(ys[:, 0], ref, DT)
     singles = [ctl.init(ys[i:i + 1, 0], ref, DT) for i in range(3)]

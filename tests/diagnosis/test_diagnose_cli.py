@@ -38,7 +38,7 @@ class StandInObserver:
         pred[:, 2:] = 2 * y[:, 1:-1] - y[:, :-2]
         low = lfilter([self.alpha], [1, self.alpha - 1], tau, axis=1)
         z = np.zeros_like(y)
-        return ObserverOutput(y, z, z, y - pred, tau - low)
+        return ObserverOutput(y, z, z, y - pred, tau - low, z)
 
 
 def stand_in_factory(nominal, y, tau, dt, gains=None):

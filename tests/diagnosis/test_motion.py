@@ -34,7 +34,7 @@ class PositionEcho:
 
     def run(self, y, tau, dt):
         z = np.zeros_like(y)
-        return ObserverOutput(y, z, z, y, tau)
+        return ObserverOutput(y, z, z, y, tau, z)
 
 
 def _factory(seen):

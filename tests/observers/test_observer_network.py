@@ -27,20 +27,22 @@ def test_bipolar_sigmoid_is_eq13_and_eq14():
 
 def _random_net(seed=0):
     rng = np.random.default_rng(seed)
-    return TorqueNetwork(rng.normal(size=18), rng.uniform(0.5, 2, 18), rng.normal(size=(7, 18)),
+    return TorqueNetwork(rng.normal(size=24), rng.uniform(0.5, 2, 24), rng.normal(size=(7, 24)),
                          rng.normal(size=7), rng.normal(size=(6, 7)), rng.normal(size=6),
                          rng.normal(size=6), rng.uniform(0.5, 2, 6), np.array([0.02]),
-                         -np.full(12, 1.0), np.full(12, 1.0))
+                         -np.full(18, 1.0), np.full(18, 1.0))
 
 
 def test_numba_network_equals_numpy_and_npz_round_trip(tmp_path):
     net = _random_net()
     rng = np.random.default_rng(1)
-    q, qd = rng.normal(size=(50, 6)) * 1.5, rng.normal(size=(50, 6))
-    ref = net(q, qd)
+    q, qd, tau = rng.normal(size=(50, 6)) * 1.5, rng.normal(size=(50, 6)), rng.normal(size=(50, 6))
+    ref = net(q, qd, tau)
+    # every input matters (tau included) and out-of-range inputs are clipped alike
+    assert np.all(np.abs(net(q, qd, tau + 0.3) - ref) > 0)
     out = np.empty(6)
     for k in range(50):
-        network_torque(*net.arrays(), q[k], qd[k], out)
+        network_torque(*net.arrays(), q[k], qd[k], tau[k], out)
         np.testing.assert_allclose(out, ref[k], rtol=1e-13, atol=1e-12)  # summation order
     path = tmp_path / "net.npz"
     net.save(path)

@@ -22,10 +22,10 @@ def random_network(seed: int = 3, hidden: int = 8) -> TorqueNetwork:
     """A seeded random network (small weights, output of a few N*m)."""
     rng = np.random.default_rng(seed)
     n = 6
-    return TorqueNetwork(rng.normal(size=18) * 0.1, np.ones(18), rng.normal(size=(hidden, 18)) * 0.5,
+    return TorqueNetwork(rng.normal(size=24) * 0.1, np.ones(24), rng.normal(size=(hidden, 24)) * 0.5,
                          rng.normal(size=hidden) * 0.1, rng.normal(size=(n, hidden)) * 0.5,
                          np.zeros(n), np.zeros(n), np.ones(n), np.array([0.01]),
-                         -np.full(12, 5.0), np.full(12, 5.0))
+                         -np.full(18, 5.0), np.full(18, 5.0))
 
 
 @functools.lru_cache(maxsize=None)

@@ -222,13 +222,13 @@ def lumped_disturbance(est: ObserverOutput, network) -> np.ndarray:
 
     ``Theta_hat`` (``est.fault``) is what the observer's model -- nominal model plus
     torque network -- does not explain; with a network the compensated disturbance is
-    ``Theta_hat + tau_nn(x1_hat, x2_hat)`` (the network's friction and mass error, at
-    the observer's estimates, as in the observer's own drift). Without one it is
+    ``Theta_hat + tau_nn`` (the network's friction and mass error exactly as the
+    observer's last step added them, ``est.model_torque``). Without one it is
     ``Theta_hat``.
     """
     if network is None:
         return est.fault
-    return est.fault + network(est.position, est.velocity)
+    return est.fault + est.model_torque
 
 
 def lowpass_alpha(cutoff_hz: float, dt: float) -> float:

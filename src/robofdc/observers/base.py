@@ -89,6 +89,8 @@ class ObserverState(NamedTuple):
         Last fuzzy gain factor (1 without adaptation), dimensionless.
     age : ndarray of shape (n_runs,)
         Ticks seen, saturated at 2 (drives the two-sample start-up).
+    tau_nn : ndarray of shape (n_runs, n_joints)
+        Network torque the last step added to the model, N*m (zero without a network).
     """
 
     x1: np.ndarray
@@ -101,6 +103,7 @@ class ObserverState(NamedTuple):
     w_prev: np.ndarray
     upsilon: np.ndarray
     age: np.ndarray
+    tau_nn: np.ndarray
 
 
 # ----------------------------------------------------------------------------------- #
@@ -164,7 +167,7 @@ def _implicit_hosm(w, a, b, c, eps):
 
 @nb.njit(cache=True, nogil=True)
 def _advance(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th, wp, up,
-             age, y, tau, dt, tmp):
+             age, tnn, y, tau, dt, tmp):
     """Advance one robot's observer by one tick, in place (see module docstring).
 
     ``age`` is a length-1 view of the run's tick counter; ``tmp`` scratch (9, n).
@@ -191,7 +194,6 @@ def _advance(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th, w
     mu7 = gv[_G_MU7]
     psi = gv[_G_PSI]
     w = tmp[0]
-    tnn = tmp[1]
     bias = tmp[2]
     acc = tmp[3]
     aux = tmp[4]
@@ -210,7 +212,7 @@ def _advance(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th, w
             wp[i] = w[i]
     if use_nn:
         network_torque(net[0], net[1], net[2], net[3], net[4], net[5], net[6], net[7],
-                       net[8], net[9], net[10], x1, x2, tnn)
+                       net[8], net[9], net[10], x1, x2, tau, tnn)
     else:
         for i in range(n):
             tnn[i] = 0.0
@@ -269,28 +271,28 @@ def _advance(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th, w
 
 @nb.njit(cache=True, parallel=True)
 def _step_batch(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th, wp, up,
-                age, y, tau, dt):
+                age, tnn, y, tau, dt):
     N, n = x1.shape
     for k in nb.prange(N):
         tmp = np.empty((9, n))
         _advance(kind, use_nn, use_fz, gv, p, net, fz, x1[k], x2[k], dl[k], z[k], mass[k],
-                 r[k], th[k], wp[k], up[k], age[k:k + 1], y[k], tau[k], dt, tmp)
+                 r[k], th[k], wp[k], up[k], age[k:k + 1], tnn[k], y[k], tau[k], dt, tmp)
 
 
 @nb.njit(cache=True, nogil=True)
 def _step_serial(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th, wp, up,
-                 age, y, tau, dt):
+                 age, tnn, y, tau, dt):
     # the same loop without thread dispatch: small batches from the Python protocol
     N, n = x1.shape
     tmp = np.empty((9, n))
     for k in range(N):
         _advance(kind, use_nn, use_fz, gv, p, net, fz, x1[k], x2[k], dl[k], z[k], mass[k],
-                 r[k], th[k], wp[k], up[k], age[k:k + 1], y[k], tau[k], dt, tmp)
+                 r[k], th[k], wp[k], up[k], age[k:k + 1], tnn[k], y[k], tau[k], dt, tmp)
 
 
 @nb.njit(cache=True, parallel=True)
 def _run_batch(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th, wp, up,
-               age, Y, TAU, dt, o_pos, o_vel, o_fault, o_pres, o_tres):
+               age, tnn, Y, TAU, dt, o_pos, o_vel, o_fault, o_pres, o_tres, o_tnn):
     N, T, n = Y.shape
     for k in nb.prange(N):
         tmp = np.empty((9, n))
@@ -303,8 +305,10 @@ def _run_batch(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th,
                 o_fault[k, t, i] = th[k, i]
                 o_pres[k, t, i] = Y[k, t, i] - a1[i]
                 o_tres[k, t, i] = r[k, i]
+                o_tnn[k, t, i] = tnn[k, i]
             _advance(kind, use_nn, use_fz, gv, p, net, fz, a1, a2, dl[k], z[k], mass[k],
-                     r[k], th[k], wp[k], up[k], age[k:k + 1], Y[k, t], TAU[k, t], dt, tmp)
+                     r[k], th[k], wp[k], up[k], age[k:k + 1], tnn[k], Y[k, t], TAU[k, t], dt,
+                     tmp)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -391,7 +395,7 @@ class SlidingObserver:
         _mass_batch(self.nominal.params, y0, mass)
         zeros = lambda: np.zeros((N, n))  # noqa: E731
         return ObserverState(y0.copy(), zeros(), zeros(), zeros(), mass, zeros(), zeros(),
-                             zeros(), np.ones((N, n)), np.zeros(N))
+                             zeros(), np.ones((N, n)), np.zeros(N), zeros())
 
     def output(self, state: ObserverState, y: np.ndarray) -> ObserverOutput:
         """Estimates and residuals at this tick (formed before :meth:`step`).
@@ -409,7 +413,8 @@ class SlidingObserver:
             residual (Eq. 2-6), ``fault`` the fault estimate (Eq. 9/12/17/21).
         """
         return ObserverOutput(state.x1.copy(), state.x2.copy(), state.theta.copy(),
-                              np.asarray(y, dtype=float) - state.x1, state.r.copy())
+                              np.asarray(y, dtype=float) - state.x1, state.r.copy(),
+                              state.tau_nn.copy())
 
     def step(self, state: ObserverState, y: np.ndarray, tau: np.ndarray, dt: float
              ) -> ObserverState:

@@ -5,7 +5,7 @@ One hidden layer with the bipolar sigmoid ``g(x) = 2 / (1 + exp(-x)) - 1 = tanh(
 linear output per joint (Eq. 15). It supplies the model torque the nominal model gets
 wrong (friction is not in the nominal model; link masses and inertias are 5 % off)::
 
-    tau_nn(q, qd) ~ M_nom(q) qdd + C_nom(q, qd) qd + g_nom(q) - friction_nom(qd) - tau
+    tau_nn(q, qd, tau) ~ M_nom(q) qdd + C_nom(q, qd) qd + g_nom(q) - friction_nom(qd) - tau
 
 so that ``M_nom qdd + C_nom qd + g_nom - friction_nom = tau + tau_nn`` holds on
 fault-free data. It is trained offline by backpropagation (scikit-learn's
@@ -13,12 +13,28 @@ fault-free data. It is trained offline by backpropagation (scikit-learn's
 exported first-layer weights are doubled) on fault-free runs only, so that it cannot
 learn a fault away, and is frozen afterwards.
 
-Inputs (``n_in = 18``): joint position (6), velocity (6) and the smooth sign feature
-``tanh(qd / v_sign)`` (6), because Coulomb friction is discontinuous in velocity and a
-smooth network of modest size cannot otherwise represent the step. The target is
-computed from measured signals only: ``q, qd, qdd`` from a non-causal
-Savitzky-Golay smoothing of the measured position ``y`` (offline), the torque the
-observers read.
+Inputs (``n_in = 4 n``, 24 for the PUMA 560): joint position, velocity, the smooth
+sign feature ``tanh(qd / v_sign)`` and the torque the observers read, ``tau``.
+
+* The sign feature: Coulomb friction is discontinuous in velocity, and a smooth network
+  of modest size cannot otherwise represent the step.
+* The torque (a departure from the paper's ``tau_nn(q, qd)``): near a velocity
+  reversal a joint *sticks*, and static friction then balances whatever torque the
+  rest of the dynamics leaves, ``friction = -(tau - h)``, a function of ``tau`` that no
+  function of ``(q, qd)`` represents; and the 5 % mass error ``Delta M qdd`` is, through
+  ``qdd ~ M^-1 (tau - h)``, a function of ``tau`` too. On one fixed reference a
+  ``(q, qd)`` network can memorise the stick torques along the path (it learns where in
+  the run it is); over a family of motions it cannot, and the observers built on it
+  leave 4-11 N*m fault-free residuals on joints 1-3 (``docs/diagnosis.md``, "The torque
+  network over varied motion"). A fault does not enter the commanded torque directly
+  (only through the controller's response to the motion it changes), and the network is
+  trained on fault-free runs only, so it does not learn the fault away: the share of an
+  actuator fault it absorbs is measured there.
+
+The target is computed from measured signals only: ``q, qd, qdd`` from a non-causal
+Savitzky-Golay smoothing of the measured position ``y`` (offline), and the torque the
+observers read, smoothed by the same filter (so that target and input carry the same
+delay-free low-pass).  
 
 Weights are saved as ``.npz`` with ``allow_pickle=False``; nothing is pickled.
 """
@@ -63,10 +79,11 @@ class TorqueNetwork:
         Output de-standardisation: ``tau_nn = y_mean + y_scale * (w2 g(w1 u + b1) + b2)``, N*m.
     v_sign : ndarray of shape (1,)
         Velocity scale of the sign feature ``tanh(qd / v_sign)``, rad/s.
-    x_lo, x_hi : ndarray of shape (2 n_joints,)
-        Range of ``(q, qd)`` seen in training; inputs are clipped to it, so the network
-        never extrapolates (its output stays in the trained range when an observer's
-        estimate is off, e.g. during its start-up transient).
+    x_lo, x_hi : ndarray of shape (3 n_joints,)
+        Range of ``(q, qd, tau)`` seen in training (rad, rad/s, N*m); inputs are clipped
+        to it, so the network never extrapolates (its output stays in the trained range
+        when an observer's estimate is off, e.g. during its start-up transient, or a
+        faulty run's torque leaves the fault-free range).
     """
 
     x_mean: np.ndarray
@@ -92,10 +109,11 @@ class TorqueNetwork:
         ok = (self.x_mean.shape == (n_in,) and self.x_scale.shape == (n_in,)
               and self.b1.shape == (m,) and self.w2.shape == (n, m) and self.b2.shape == (n,)
               and self.y_mean.shape == (n,) and self.y_scale.shape == (n,)
-              and self.v_sign.shape == (1,) and n_in == 3 * n
-              and self.x_lo.shape == (2 * n,) and self.x_hi.shape == (2 * n,))
+              and self.v_sign.shape == (1,) and n_in == 4 * n
+              and self.x_lo.shape == (3 * n,) and self.x_hi.shape == (3 * n,))
         if not ok:
-            raise bad("network", "consistent weight shapes (n_in = 3 n_joints)",
+            raise bad("network", "consistent weight shapes (inputs q, qd, tanh(qd / v_sign), "
+                      "tau: n_in = 4 n_joints)",
                       {f.name: getattr(self, f.name).shape for f in fields(self)})
         if np.any(self.x_scale <= 0) or np.any(self.y_scale <= 0) or self.v_sign[0] <= 0:
             raise bad("network", "positive scales", "a scale <= 0")
@@ -114,12 +132,14 @@ class TorqueNetwork:
         """The weight arrays in the order :func:`network_torque` takes them."""
         return tuple(getattr(self, f.name) for f in fields(self))
 
-    def __call__(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """``tau_nn`` of shape (..., n_joints), N*m, for ``q`` (rad), ``qd`` (rad/s) (..., n_joints)."""
+    def __call__(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """``tau_nn`` of shape (..., n_joints), N*m, for ``q`` (rad), ``qd`` (rad/s) and
+        ``tau`` (N*m), each (..., n_joints)."""
         n = self.n_joints
         q = np.clip(np.asarray(q, float), self.x_lo[:n], self.x_hi[:n])
-        qd = np.clip(np.asarray(qd, float), self.x_lo[n:], self.x_hi[n:])
-        x = network_features(q, qd, float(self.v_sign[0]))
+        qd = np.clip(np.asarray(qd, float), self.x_lo[n:2 * n], self.x_hi[n:2 * n])
+        tau = np.clip(np.asarray(tau, float), self.x_lo[2 * n:], self.x_hi[2 * n:])
+        x = network_features(q, qd, tau, float(self.v_sign[0]))
         u = (x - self.x_mean) / self.x_scale
         h = bipolar_sigmoid(u @ self.w1.T + self.b1)
         return self.y_mean + self.y_scale * (h @ self.w2.T + self.b2)
@@ -141,36 +161,39 @@ class TorqueNetwork:
     @classmethod
     def zeros(cls, n_joints: int = 6, n_hidden: int = 1) -> "TorqueNetwork":
         """A network whose output is zero (a placeholder for observers without one)."""
-        n_in = 3 * n_joints
+        n_in = 4 * n_joints
         return cls(np.zeros(n_in), np.ones(n_in), np.zeros((n_hidden, n_in)), np.zeros(n_hidden),
                    np.zeros((n_joints, n_hidden)), np.zeros(n_joints), np.zeros(n_joints),
-                   np.ones(n_joints), np.ones(1), -np.ones(2 * n_joints), np.ones(2 * n_joints))
+                   np.ones(n_joints), np.ones(1), -np.ones(3 * n_joints), np.ones(3 * n_joints))
 
 
-def network_features(q: np.ndarray, qd: np.ndarray, v_sign: float) -> np.ndarray:
-    """Network input ``[q, qd, tanh(qd / v_sign)]`` of shape (..., 3 n_joints)."""
-    return np.concatenate([q, qd, np.tanh(qd / v_sign)], axis=-1)
+def network_features(q: np.ndarray, qd: np.ndarray, tau: np.ndarray, v_sign: float
+                     ) -> np.ndarray:
+    """Network input ``[q, qd, tanh(qd / v_sign), tau]`` of shape (..., 4 n_joints)."""
+    return np.concatenate([q, qd, np.tanh(qd / v_sign), tau], axis=-1)
 
 
 @nb.njit(cache=True, nogil=True)
 def network_torque(x_mean, x_scale, w1, b1, w2, b2, y_mean, y_scale, v_sign, x_lo, x_hi,
-                   q, qd, out):
-    """Eq. 15 for one robot (numba): ``out`` (n,) <- ``tau_nn(q, qd)``, N*m."""
+                   q, qd, tau, out):
+    """Eq. 15 for one robot (numba): ``out`` (n,) <- ``tau_nn(q, qd, tau)``, N*m."""
     n = q.shape[0]
     m = w1.shape[0]
-    u = np.empty(3 * n)
+    u = np.empty(4 * n)
     vs = v_sign[0]
     for i in range(n):
         qi = min(max(q[i], x_lo[i]), x_hi[i])
         vi = min(max(qd[i], x_lo[n + i]), x_hi[n + i])
+        ti = min(max(tau[i], x_lo[2 * n + i]), x_hi[2 * n + i])
         u[i] = (qi - x_mean[i]) / x_scale[i]
         u[n + i] = (vi - x_mean[n + i]) / x_scale[n + i]
         u[2 * n + i] = (np.tanh(vi / vs) - x_mean[2 * n + i]) / x_scale[2 * n + i]
+        u[3 * n + i] = (ti - x_mean[3 * n + i]) / x_scale[3 * n + i]
     for k in range(n):
         out[k] = b2[k]
     for j in range(m):
         a = b1[j]
-        for i in range(3 * n):
+        for i in range(4 * n):
             a += w1[j, i] * u[i]
         h = np.tanh(0.5 * a)  # = 2/(1+exp(-a)) - 1, Eq. 13
         for k in range(n):
@@ -210,18 +233,26 @@ def smooth_derivatives(y: np.ndarray, dt: float, window_s: float, polyorder: int
 
 def training_set(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, window_s: float,
                  v_sign: float, skip_s: float, stride: int) -> tuple[np.ndarray, np.ndarray]:
-    """Inputs (N, 18) and targets (N, 6) for the torque network from fault-free runs."""
+    """Inputs (N, 4 n) and targets (N, n) for the torque network from fault-free runs.
+
+    ``tau`` is smoothed by the Savitzky-Golay filter that gives ``q, qd, qdd``: the target
+    ``M qdd + h - tau`` then holds no filter lag between its terms.
+    """
+    from scipy.signal import savgol_filter
+
     q, qd, qdd = smooth_derivatives(y, dt, window_s)
+    win = max(5, int(round(window_s / dt)) | 1)  # the window of smooth_derivatives
+    tau_s = savgol_filter(tau, win, 3, axis=1)
     n_runs, n_steps, n = y.shape
     edge = max(int(round(skip_s / dt)), int(round(window_s / dt)))
     sl = slice(edge, n_steps - int(round(window_s / dt)) // 2 - 1, stride)
-    qs, vs, as_, ts = (np.ascontiguousarray(a[:, sl].reshape(-1, n)) for a in (q, qd, qdd, tau))
+    qs, vs, as_, ts = (np.ascontiguousarray(a[:, sl].reshape(-1, n)) for a in (q, qd, qdd, tau_s))
     if qs.shape[0] < 10:
         raise bad("y", "runs long enough to train the network (>= 10 samples kept)", y.shape)
     idt = np.empty_like(qs)
     dyn.inverse_dynamics_batch(nominal.params, qs, vs, as_, idt)
     target = idt - ts
-    return network_features(qs, vs, v_sign), target
+    return network_features(qs, vs, ts, v_sign), target
 
 
 def train_torque_network(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, hidden: int = 32,
@@ -296,7 +327,7 @@ def train_torque_network(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, 
         for _ in range(augment):
             qj = x[:, :n] + rng.normal(scale=jitter_q, size=x[:, :n].shape)
             vj = x[:, n:2 * n] + rng.normal(scale=jitter_qd, size=x[:, :n].shape)
-            xs.append(network_features(qj, vj, v_sign))
+            xs.append(network_features(qj, vj, x[:, 3 * n:], v_sign))
             ts.append(t)
         x = np.concatenate(xs)
         t = np.concatenate(ts)
@@ -320,5 +351,6 @@ def train_torque_network(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, 
     a1, a2 = mlp.coefs_
     c1, c2 = mlp.intercepts_
     # tanh(a) = g(2 a): the bipolar sigmoid of Eq. 13 on doubled pre-activations
+    qvt = np.concatenate([x[:, :2 * n], x[:, 3 * n:]], axis=1)  # (q, qd, tau) for clipping
     return TorqueNetwork(x_mean, x_scale, 2.0 * a1.T, 2.0 * c1, a2.T, c2, y_mean, y_scale,
-                         np.array([v_sign]), x[:, :2 * n].min(axis=0), x[:, :2 * n].max(axis=0))
+                         np.array([v_sign]), qvt.min(axis=0), qvt.max(axis=0))

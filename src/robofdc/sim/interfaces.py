@@ -39,6 +39,9 @@ class ObserverOutput(NamedTuple):
         ``y - y_hat`` (paper Eq. 22), rad.
     torque_residual : ndarray of shape (n_runs, n_joints)
         Filtered-torque (generalized-momentum) residual (paper Eq. 2-6), N*m.
+    model_torque : ndarray of shape (n_runs, n_joints)
+        What the observer adds to the nominal model's torque balance, ``tau_nn`` of the
+        last step (NHVSO / ANHVSO; zero for observers without a network), N*m.
     """
 
     position: np.ndarray
@@ -46,6 +49,7 @@ class ObserverOutput(NamedTuple):
     fault: np.ndarray
     position_residual: np.ndarray
     torque_residual: np.ndarray
+    model_torque: np.ndarray
 
 
 @runtime_checkable
