@@ -41,7 +41,7 @@ class StandInObserver:
         return ObserverOutput(y, z, z, y - pred, tau - low, z)
 
 
-def stand_in_factory(nominal, y, tau, dt, gains=None):
+def stand_in_factory(nominal, y, tau, dt, gains=None, *, max_samples=None):
     assert y.shape == tau.shape and y.shape[0] == 2  # nn_train_runs fault-free runs
     return {name: StandInObserver(a) for name, a in
             (("VSO", 0.5), ("HVSO", 0.2), ("NHVSO", 0.1), ("ANHVSO", 0.05))}

@@ -41,8 +41,8 @@ NETWORK_SEED_KEY = 4
 ObserverFactory = Callable[[Any, np.ndarray, np.ndarray, float], Mapping[str, Any]]
 
 
-def default_observers(nominal, y: np.ndarray, tau: np.ndarray, dt: float, gains=None
-                      ) -> dict[str, Any]:
+def default_observers(nominal, y: np.ndarray, tau: np.ndarray, dt: float, gains=None, *,
+                      max_samples: int | None = None) -> dict[str, Any]:
     """The paper's four observers, the network trained on fault-free ``(y, tau)``.
 
     Parameters
@@ -54,9 +54,12 @@ def default_observers(nominal, y: np.ndarray, tau: np.ndarray, dt: float, gains=
     dt : float
         Tick period, s.
     gains : ObserverGains, optional
+    max_samples : int, optional
+        Network training samples (``[diagnosis] nn_train_samples``; see
+        :func:`~robofdc.observers.train_torque_network`).
     """
     from robofdc.observers import ObserverGains, observer_bank, train_torque_network
-    net = train_torque_network(nominal, y, tau, dt)
+    net = train_torque_network(nominal, y, tau, dt, max_samples=max_samples)
     return dict(observer_bank(nominal, net, gains if gains is not None else ObserverGains()))
 
 
@@ -140,7 +143,8 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
     timings["nn_train_sim_s"] = time.perf_counter() - t
     t = time.perf_counter()
     if observer_factory is None:
-        observers = default_observers(nominal, tr.y, tr.tau_meas, dt, gains)
+        observers = default_observers(nominal, tr.y, tr.tau_meas, dt, gains,
+                                      max_samples=settings.nn_train_samples)
     else:
         observers = dict(observer_factory(nominal, tr.y, tr.tau_meas, dt))
     del tr

@@ -80,7 +80,10 @@ class DiagnosisSettings:
                                         "training samples of each baseline, stratified "
                                         "random subset of the training set; 0 = all")
     knn_neighbors: int = param(5, "-", "k of the k-NN baseline")
-    nn_train_runs: int = param(16, "-", "fault-free runs the NHVSO/ANHVSO network is trained on")
+    nn_train_runs: int = param(256, "-", "fault-free runs the NHVSO/ANHVSO network is trained "
+                               "on (each with its own reference when motion = \"varied\")")
+    nn_train_samples: int = param(10_000, "-", "network training samples: the runs' ticks "
+                                  "thinned to about this many (before augmentation)")
     chunk_runs: int = param(128, "-", "runs simulated together (memory ~ 1.5 MB per run-second)")
     save_dataset: bool = param(True, "-", "write dataset.parquet (features, labels, run, time)")
     figures: bool = param(True, "-", "write the figures")
@@ -125,6 +128,8 @@ class DiagnosisSettings:
         set_field(self, "knn_neighbors", check_int("knn_neighbors", self.knn_neighbors, low=1))
         set_field(self, "nn_train_runs", check_int("nn_train_runs", self.nn_train_runs,
                                                    low=1, high=100_000))
+        set_field(self, "nn_train_samples", check_int("nn_train_samples", self.nn_train_samples,
+                                                      low=10, high=10_000_000))
         set_field(self, "chunk_runs", check_int("chunk_runs", self.chunk_runs, low=1,
                                                 high=100_000))
         set_field(self, "save_dataset", check_bool("save_dataset", self.save_dataset))

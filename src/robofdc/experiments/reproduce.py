@@ -123,7 +123,7 @@ def _scales() -> dict[str, ScalePlan]:
         # fault-free runs and only the CART baseline (k-NN and the MLP dominate the
         # time at this size); `--scale paper` runs every baseline
         "quick": ScalePlan("quick", QUICK_SAMPLES, overrides={
-            "diagnosis": {"nn_train_runs": 4, "baselines": ["cart"]},
+            "diagnosis": {"nn_train_runs": 64, "nn_train_samples": 2500, "baselines": ["cart"]},
         }),
         # the paper's data-set size (1.5 M train / 0.5 M test)
         "paper": ScalePlan("paper", PAPER_SAMPLES),
@@ -262,7 +262,8 @@ def _stage_diagnosis(scenario, sections, plan: ScalePlan, seed: int, work: Path,
     captured: dict[str, Any] = {}
 
     def factory(nominal, y, tau, dt):
-        obs = default_observers(nominal, y, tau, dt, gains)
+        obs = default_observers(nominal, y, tau, dt, gains,
+                                max_samples=settings.nn_train_samples)
         captured["network"] = getattr(obs.get("ANHVSO"), "network", None)
         return obs
 

@@ -257,7 +257,8 @@ def training_set(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, window_s
 
 def train_torque_network(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, hidden: int = 32,
                          seed: int = 0, window_s: float = 0.05, v_sign: float = 0.01,
-                         skip_s: float = 0.3, stride: int = 8, max_iter: int = 3000,
+                         skip_s: float = 0.3, stride: int = 8, max_samples: int | None = None,
+                         max_iter: int = 3000,
                          solver: str = "lbfgs", alpha: float = 1e-3, augment: int = 2,
                          jitter_q: float = 1e-3, jitter_qd: float = 0.02) -> TorqueNetwork:
     """Train the torque network (Eq. 13-15) by backpropagation on fault-free runs.
@@ -283,6 +284,12 @@ def train_torque_network(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, 
         Initial transient excluded from training, s.
     stride : int
         Sub-sampling of the training samples (neighbouring samples are nearly equal).
+    max_samples : int, optional
+        Raise the stride so that at most about this many samples remain (before
+        augmentation). The fit's cost grows with the samples and its accuracy with the
+        variety of motions it sees: over the reference family 256 runs thinned to 10,000
+        samples (every 64th tick) left a lower residual than 64 runs at every 8th tick
+        (21,000 samples) at a fifth of the training time (``docs/diagnosis.md``).
     max_iter : int
         Optimiser iterations. L-BFGS is far from converged after a few hundred: on the
         default scenario the fault-free NHVSO torque residual of joint 1 is 0.19 N*m rms
@@ -318,6 +325,10 @@ def train_torque_network(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, 
                   (y.shape, tau.shape))
     if not (np.all(np.isfinite(y)) and np.all(np.isfinite(tau))):
         raise bad("y, tau", "finite values", "NaN or inf")
+    if max_samples is not None:
+        edge = max(int(round(skip_s / dt)), int(round(window_s / dt)))
+        kept = y.shape[0] * max(1, y.shape[1] - edge - int(round(window_s / dt)) // 2 - 1)
+        stride = max(stride, -(-kept // int(max_samples)))
     x, t = training_set(nominal, y, tau, dt, window_s=window_s, v_sign=v_sign, skip_s=skip_s,
                         stride=stride)
     n = y.shape[2]
