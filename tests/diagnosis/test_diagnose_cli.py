@@ -77,11 +77,24 @@ def test_tiny_diagnose_writes_metrics_and_figures(tiny_config, tmp_path, capsys)
         assert set(o["baselines"]) == {"cart", "knn"}
         assert o["baselines"]["knn"]["train_samples"] == 1000
         assert (out / f"residuals_{name}.png").stat().st_size > 10_000
-    for f in ("energies.png", "confusion.png", "table3.txt", "config.toml", "dataset.parquet"):
+        q = o["quality"]  # per joint, unit in the key
+        assert set(q) == {"fault_free_torque_rms_Nm", "fault_free_position_rms_rad",
+                          "actuator_estimate_error_rms_Nm", "actuator_detection_delay_s",
+                          "sensor_onset_peak_over_noise"}
+        assert all(len(v) == 6 for v in q.values())
+    assert m["dataset"]["quality_runs"]["runs"] == 16
+    cl = m["classical"]  # shaped like an observer's
+    assert set(cl["accuracy"]) == set(m["observers"]["VSO"]["accuracy"])
+    assert np.asarray(cl["confusion"]).sum() == m["dataset"]["test_samples"]
+    assert 0.0 <= m["confound"]["time_only_accuracy"] <= 1.0
+    assert "classical" in printed and "confound" in printed
+    for f in ("energies.png", "confusion.png", "quality.png", "table3.txt", "config.toml",
+              "dataset.parquet"):
         assert (out / f).stat().st_size > 0
     from robofdc.io import read_table
     cols, meta = read_table(out / "dataset.parquet")
     assert cols["label"].size == 2000 and "ANHVSO.E_tau6" in cols
+    assert cols["classical.torque6"].dtype == np.float32 and "classical.step1" in cols
     assert "[diagnosis]" in meta["robofdc.config"] and "[noise]" in meta["robofdc.config"]
     # varied motion by default: each run's reference in the rows, the family in metrics
     assert cols["ref_phase_deg1"].dtype == np.float32
@@ -176,7 +189,7 @@ def test_linear_and_gaussian_kernels_side_by_side(tiny_config, tmp_path):
             assert k["svm_fit_s"] > 0 and k["svm_fit_cpu_s"] > 0 and k["svm_converged"]
     table = (out / "table3.txt").read_text().splitlines()
     assert "kernel" in table[1]
-    rows = [line.split() for line in table[2:]]
+    rows = [line.split() for line in table[2:table.index("")]]  # the classical row follows
     assert [r[:2] for r in rows[:2]] == [["normal", "linear"], ["normal", "rbf"]]
     anhvso = m["observers"]["ANHVSO"]["kernels"]["rbf"]["accuracy"]["average"]
     assert rows[-1][:2] == ["average", "rbf"] and rows[-1][-1] == f"{100 * anhvso:.1f}"

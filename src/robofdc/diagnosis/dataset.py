@@ -25,6 +25,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from robofdc.diagnosis.design import REFERENCE_SEED_KEY, RunDesign, design_runs
+from robofdc.diagnosis.quality import simulate_quality
 from robofdc.diagnosis.settings import OBSERVERS, DiagnosisSettings
 from robofdc.faults import CLASSES, FaultSpec
 from robofdc.features import FEATURE_NAMES, energy_at, residual_channels
@@ -77,6 +78,14 @@ class Dataset(NamedTuple):
         Seconds spent per stage.
     observers : dict of str -> Observer
         The observers the features come from (what :mod:`robofdc.persist` saves).
+    classical : dict
+        The classical baseline's window statistics (:mod:`robofdc.diagnosis.classical`),
+        same windows as ``features``: ``"torque"`` (N*m) and ``"step"`` (rad), ndarray
+        of shape (n_samples, n_joints), float32; ``"settings"``: its gain, velocity
+        cut-off, torque tail (ticks) and whether the network is in its model.
+    quality : dict
+        ``{"observers": {name: {key: per joint}}, "design": {...}}``
+        (:mod:`robofdc.diagnosis.quality`).
     """
 
     features: dict
@@ -88,6 +97,8 @@ class Dataset(NamedTuple):
     examples: dict
     timings: dict
     observers: dict | None = None
+    classical: dict | None = None
+    quality: dict | None = None
 
 
 def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: int, seed: int,
@@ -116,6 +127,8 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
     Dataset
     """
     from robofdc.control import baseline_controller  # numba kernels: loaded when needed
+    from robofdc.detection.momentum import (MomentumSettings, momentum_residual,
+                                            window_statistics)
     from robofdc.sim import run_observer, simulate_scenario
 
     say = progress or (lambda msg: None)
@@ -146,7 +159,15 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
     del tr
     timings["nn_train_s"] = time.perf_counter() - t
     names = list(observers)
+    t = time.perf_counter()
+    quality, quality_design = simulate_quality(scenario, settings, observers, plant,
+                                               controller, seed)
+    timings["quality_s"] = time.perf_counter() - t
     say(f"observers ready ({', '.join(names)}); simulating {len(design.specs)} runs")
+    # the classical baseline: the nominal model with the network the NHVSO has (if any)
+    network = getattr(observers.get("NHVSO"), "network", None)
+    mom = MomentumSettings()
+    tail = settings.fault_ticks(scenario.simulation.rate_hz)
 
     # Figure runs: the scenario's [fault] joint and magnitudes, onset mid-range, on the
     # base reference whatever the motion (so that the figures compare like with like).
@@ -156,6 +177,8 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
     ex_res = None
     n = design.run.shape[0]
     feats = {name: np.empty((n, len(FEATURE_NAMES)), dtype=np.float32) for name in names}
+    n_joints = plant.n_joints
+    classical = {k: np.empty((n, n_joints), dtype=np.float32) for k in ("torque", "step")}
     bounds = np.searchsorted(design.run, np.arange(0, len(design.specs) + 1))
     sim_s = obs_s = 0.0
     chunk = settings.chunk_runs
@@ -189,6 +212,11 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
             ch = residual_channels(out.position_residual, out.torque_residual)
             feats[name][rows] = energy_at(ch, local, design.start[rows], design.window)
             del out, ch
+        if local.size:
+            m = momentum_residual(nominal, res.y, res.tau_meas, dt, mom, network)
+            ct, cs = window_statistics(m, local, design.start[rows], design.window, tail)
+            classical["torque"][rows], classical["step"][rows] = ct, cs
+            del m
         obs_s += time.perf_counter() - t
         say(f"runs {r1}/{len(design.specs)}")
     timings["simulate_s"] = sim_s
@@ -206,7 +234,11 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
         if not np.all(np.isfinite(f)):
             raise FloatingPointError(f"observer {name} produced non-finite residuals")
     return Dataset(feats, design.label, design.run, design.start, fault_joint, design,
-                   examples, timings, observers)
+                   examples, timings, observers,
+                   {**classical, "settings": {
+                       "gain_per_s": mom.gain_per_s, "velocity_cutoff_hz": mom.velocity_cutoff_hz,
+                       "torque_tail_ticks": tail, "network": network is not None}},
+                   {"observers": quality, "design": quality_design})
 
 
 def example_runs(scenario: Scenario, observers: Mapping[str, Any], res) -> dict:
@@ -238,7 +270,8 @@ def dataset_columns(data: Dataset) -> dict[str, np.ndarray]:
     ``ref_frequency_scale1..6`` (factors on ``[trajectory]`` ``amplitude_deg``,
     ``frequency_hz``) and ``ref_phase_deg1..6`` (deg; float32; with ``motion = "fixed"``
     1, 1 and ``phase_deg``), then ``<OBSERVER>.E_pos1 .. <OBSERVER>.E_tau6`` (float32,
-    rad^2 and (N*m)^2) for every observer.
+    rad^2 and (N*m)^2) for every observer, then the classical baseline's statistics
+    ``classical.torque1..6`` (N*m) and ``classical.step1..6`` (rad; float32).
     """
     cols: dict[str, np.ndarray] = {
         "run": data.run.astype(np.int32), "t_start_s": data.start * data.design.dt,
@@ -250,6 +283,10 @@ def dataset_columns(data: Dataset) -> dict[str, np.ndarray]:
     for name, X in data.features.items():
         for k, f in enumerate(FEATURE_NAMES):
             cols[f"{name}.{f}"] = X[:, k]
+    for stat in ("torque", "step"):
+        X = (data.classical or {}).get(stat)
+        for j in range(0 if X is None else X.shape[1]):
+            cols[f"classical.{stat}{j + 1}"] = X[:, j]
     return cols
 
 
@@ -265,6 +302,7 @@ def dataset_metadata(data: Dataset, settings: DiagnosisSettings, config_toml: st
                 "window_ticks": data.design.window, "hop_ticks": data.design.hop,
                 "dt_s": data.design.dt, "classes": list(CLASSES), "motion": settings.motion,
                 "units": {"E_pos": "rad^2", "E_tau": "(N*m)^2", "t_start_s": "s",
+                          "classical.torque": "N*m", "classical.step": "rad",
                           **REFERENCE_UNITS}})}
 
 

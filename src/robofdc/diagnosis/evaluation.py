@@ -19,6 +19,7 @@ import numpy as np
 from sklearn.exceptions import ConvergenceWarning
 
 from robofdc.classify import class_accuracy, confusion, make_baseline, make_svm
+from robofdc.diagnosis.classical import evaluate_classical
 from robofdc.diagnosis.settings import OBSERVERS, SPLITS, DiagnosisSettings, check_kernels
 from robofdc.errors import bad
 from robofdc.faults import CLASSES
@@ -180,6 +181,55 @@ def evaluate(features: Mapping[str, np.ndarray], label: np.ndarray, train: np.nd
     return out
 
 
+#: Least training samples per leaf of the time-only tree (:func:`time_only_accuracy`):
+#: a tenth of a second of one run's windows at the 1 ms hop, so that a leaf is a time
+#: interval shared by runs, not one run's windows.
+TIME_ONLY_MIN_LEAF = 100
+
+
+def time_only_accuracy(start_s: np.ndarray, label: np.ndarray, train: np.ndarray,
+                       test: np.ndarray) -> float:
+    """The confound: average test accuracy of a classifier that sees only the window's
+    start time (a CART tree, ``min_samples_leaf`` :data:`TIME_ONLY_MIN_LEAF`).
+
+    Near 0.25 (chance) when the start time says nothing about the class; the higher
+    it is, the more a classifier on features that encode time (a fixed reference's
+    phase) could score without diagnosing anything.
+
+    Parameters
+    ----------
+    start_s : ndarray of shape (n_samples,)
+        Window start, s.
+    label : ndarray of shape (n_samples,)
+    train, test : ndarray of int
+        Sample indices of the split.
+
+    Returns
+    -------
+    float
+        Mean of the four class recalls on the test set (as Table 3's ``average``).
+    """
+    from sklearn.tree import DecisionTreeClassifier
+    x = np.asarray(start_s, dtype=float)[:, None]
+    tree = DecisionTreeClassifier(min_samples_leaf=TIME_ONLY_MIN_LEAF, random_state=0)
+    tree.fit(x[train], label[train])
+    return float(class_accuracy(label[test], tree.predict(x[test]))["average"])
+
+
+def beside_svm(data, train: np.ndarray, test: np.ndarray) -> dict[str, Any]:
+    """What ``metrics.json`` puts beside the SVMs, on the same split: ``classical``
+    (:func:`robofdc.diagnosis.classical.evaluate_classical` on ``data.classical``) and
+    ``confound`` (``time_only_accuracy``, :func:`time_only_accuracy`;
+    ``time_only_min_leaf``)."""
+    out: dict[str, Any] = {}
+    if data.classical is not None:
+        out["classical"] = evaluate_classical(data.classical, data.label, train, test)
+    out["confound"] = {"time_only_accuracy": time_only_accuracy(
+        data.start * data.design.dt, data.label, train, test),
+        "time_only_min_leaf": TIME_ONLY_MIN_LEAF}
+    return out
+
+
 # --- reporting ------------------------------------------------------------------------
 
 def score_saved_dataset(path: str | Path, settings: DiagnosisSettings, split: str,
@@ -249,7 +299,8 @@ def split_summary(data, train: np.ndarray, test: np.ndarray,
 
 
 def format_table3(metrics: Mapping[str, Any]) -> str:
-    """Paper Table 3 beside ours (SVM per observer, per-class accuracy, %).
+    """Paper Table 3 beside ours (SVM per observer, per-class accuracy, %), then the
+    classical baseline's row and the time-only confound when the metrics have them.
 
     With several kernels (``metrics["kernels"]``) each class has one row per kernel,
     each beside the paper's value.
@@ -274,4 +325,20 @@ def format_table3(metrics: Mapping[str, Any]) -> str:
                 cells.append(f"{100 * acc[r]:>13.1f}")
             lead = f"{r:<16}" + (f"{k:<8}" if several else "")
             lines.append(lead + "".join(cells))
-    return "\n".join(lines)
+    beside = _beside_lines(metrics)
+    return "\n".join(lines + ([""] + beside if beside else []))
+
+
+def _beside_lines(metrics: Mapping[str, Any]) -> list[str]:
+    """Table 3's classical row (per class, %) and the time-only confound."""
+    out = []
+    cl = metrics.get("classical")
+    if cl:
+        acc = cl["accuracy"]
+        out.append("classical (momentum residual + thresholds, no SVM): "
+                   + ", ".join(f"{r} {100 * acc[r]:.1f}" for r in list(CLASSES) + ["average"]))
+    conf = metrics.get("confound")
+    if conf:
+        out.append(f"confound: start time alone, average {100 * conf['time_only_accuracy']:.1f}"
+                   " (chance 25.0)")
+    return out

@@ -6,7 +6,9 @@
 * :func:`plot_energies` -- Fig. 6: residual energies per joint and class, median and
   inter-quartile range, log scale (``energies.png``);
 * :func:`plot_confusion` -- Fig. 7: one confusion matrix per observer, row-normalised
-  (``confusion.png``).
+  (``confusion.png``);
+* :func:`plot_quality` -- observer quality per joint (``quality.png``,
+  :mod:`robofdc.diagnosis.quality`).
 """
 
 from __future__ import annotations
@@ -119,3 +121,61 @@ def plot_confusion(results: Mapping[str, Any], path) -> None:
                  "S sensor, AS actuator-sensor", fontsize=9)
     fig.savefig(path, dpi=100, format="png")
     plt.close(fig)
+
+
+def plot_quality(quality: Mapping[str, Mapping[str, Any]], path) -> None:
+    """Observer quality: one panel per key of
+    :data:`~robofdc.diagnosis.quality.QUALITY_KEYS`, bars per joint and observer.
+
+    ``quality``: observer -> key -> list of n_joints values (None: not reached, no
+    bar); torque, position and estimate errors on a log scale.
+    """
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from robofdc.diagnosis.quality import QUALITY_KEYS
+    names = list(quality)
+    keys = list(QUALITY_KEYS)
+    titles = {"fault_free_torque_rms_Nm": ("fault-free torque residual rms", "N m", True),
+              "fault_free_position_rms_rad": ("fault-free position residual rms", "rad", True),
+              "actuator_estimate_error_rms_Nm": ("actuator: fault-estimate error rms "
+                                                 "after settling", "N m", True),
+              "actuator_detection_delay_s": ("actuator: torque residual at half the fault "
+                                             "after (none: never)", "s", False),
+              "sensor_onset_peak_over_noise": ("sensor: position-residual peak at the onset "
+                                               "/ noise std", "-", True)}
+    fig, axes = plt.subplots(len(keys), 1, figsize=(10, 2.4 * len(keys)), squeeze=False)
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.05, top=0.95, hspace=0.55)
+    width = 0.8 / max(1, len(names))
+    for ax, key in zip(axes[:, 0], keys):
+        title, unit, log = titles[key]
+        for i, name in enumerate(names):
+            v = np.array([np.nan if x is None else x for x in quality[name][key]], dtype=float)
+            joints = np.arange(1, v.size + 1)
+            ax.bar(joints + (i - (len(names) - 1) / 2) * width, v, width,
+                   color=OBSERVER_COLORS.get(name, "0.5"), label=name)
+        if log:
+            ax.set_yscale("log")
+        ax.set_xticks(np.arange(1, 7))
+        ax.set_title(title, fontsize=9)
+        ax.set_ylabel(f"[{unit}]")
+        ax.legend(fontsize=7, ncol=len(names))
+    axes[-1, 0].set_xlabel("joint")
+    fig.suptitle("Observer quality per joint (quality runs, not in the data set)", fontsize=10)
+    fig.savefig(path, dpi=100, format="png")
+    plt.close(fig)
+
+
+def write_figures(path_of, data, results: Mapping[str, Any], test: np.ndarray) -> None:
+    """Every figure of ``robofdc diagnose``: ``path_of(file name)`` gives where each goes.
+
+    ``residuals_<OBSERVER>.png`` (Figs. 3-5), ``energies.png`` (Fig. 6, test set),
+    ``confusion.png`` (Fig. 7), ``quality.png`` (:func:`plot_quality`).
+    """
+    for name in data.features:
+        plot_residuals(data.examples, name, path_of(f"residuals_{name}.png"), data.design.dt)
+    plot_energies({k: v[test] for k, v in data.features.items()}, data.label[test],
+                  path_of("energies.png"))
+    plot_confusion(results, path_of("confusion.png"))
+    if data.quality is not None:
+        plot_quality(data.quality["observers"], path_of("quality.png"))

@@ -20,10 +20,10 @@ import numpy as np
 from robofdc import __version__
 from robofdc.config import as_dict
 from robofdc.diagnosis import (PAPER_TABLE3, QUICK_SAMPLES, SPLITS, Dataset, DiagnosisSettings,
-                               ObserverFactory, check_kernels, check_samples, check_time_base,
-                               config_toml, dataset_columns, dataset_metadata, evaluate,
-                               format_table3, generate_dataset, motion_summary, plot_confusion,
-                               plot_energies, plot_residuals, split_indices, split_summary)
+                               ObserverFactory, beside_svm, check_kernels, check_samples,
+                               check_time_base, config_toml, dataset_columns, dataset_metadata,
+                               evaluate, format_table3, generate_dataset, motion_summary,
+                               split_indices, split_summary, write_figures)
 from robofdc.errors import bad
 from robofdc.faults import CLASSES
 from robofdc.features import FEATURE_NAMES
@@ -55,8 +55,8 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
         model); every kernel's scores are under ``["kernels"][kernel]``.
     seed : int
     out_dir : path, optional
-        Where ``metrics.json``, ``table3.txt``, ``dataset.parquet`` and the figures go;
-        all are committed together (atomically) at the end, nothing if a stage fails.
+        Where ``metrics.json``, ``table3.txt``, ``dataset.parquet`` and the figures go,
+        committed together (atomically) at the end; nothing if a stage fails.
     progress : callable, optional
         Called with one-line status messages.
     observer_factory : callable, optional
@@ -64,21 +64,19 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
     gains : ObserverGains, optional
         Observer gains (``[observers]`` section).
     model_path : path, optional
-        Also save the trained pipeline (observers, network, SVMs trained on the
-        training split) there, in the :mod:`robofdc.persist` format; committed with
-        the other outputs.
+        Also save the trained pipeline (observers, network, SVMs of the training split)
+        there (:mod:`robofdc.persist` format), committed with the other outputs.
 
     Returns
     -------
     dict
-        Metrics; ``metrics["observers"][name]["accuracy"][class]`` in 0..1;
-        ``metrics["provenance"]`` as :func:`robofdc.provenance.provenance`.
+        Metrics (``docs/diagnosis.md``, "Outputs"): ``observers.<NAME>.accuracy`` and
+        ``.quality``, ``classical``, ``confound``, ``provenance``.
     """
-    split = check_choice("--split", split, SPLITS)
+    split, samples = check_choice("--split", split, SPLITS), check_samples(samples)
     kernels = check_kernels("--kernel", settings.kernels if kernel is None else kernel,
                             settings.loss)
     settings = dataclasses.replace(settings, kernels=kernels)  # config.toml records them
-    samples = check_samples(samples)
     seed = check_int("--seed", seed, low=0, high=2**63 - 1)
     check_time_base(scenario, settings)
     t_all = time.perf_counter()
@@ -89,6 +87,8 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
     t, fitted = time.perf_counter(), {}
     results = evaluate(data.features, data.label, train, test, settings, kernels, seed,
                        progress, fitted=fitted)
+    for name, q in (data.quality or {}).get("observers", {}).items():
+        results[name]["quality"] = q
     timings = {**data.timings, "classify_s": time.perf_counter() - t}
     toml = config_toml(scenario, settings, gains)
     model_blob = None
@@ -98,17 +98,15 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
             scenario, settings, data.observers, fitted, data.features, data.label, train,
             kernels[0], toml))
     metrics: dict[str, Any] = {
-        "robofdc_version": __version__,
-        "samples": samples, "split": split, "kernel": kernels[0], "kernels": list(kernels),
-        "seed": seed,
+        "robofdc_version": __version__, "samples": samples, "split": split,
+        "kernel": kernels[0], "kernels": list(kernels), "seed": seed,
         "classes": list(CLASSES), "features": list(FEATURE_NAMES),
         "dataset": {**split_summary(data, train, test, settings),
-                    "motion": motion_summary(scenario, settings, data.design, seed)},
-        "observers": results,
-        "paper_table3_percent": PAPER_TABLE3,
-        "config": as_dict({"diagnosis": settings}),
-        "timings_s": timings,
-    }
+                    "motion": motion_summary(scenario, settings, data.design, seed),
+                    "quality_runs": (data.quality or {}).get("design")},
+        "observers": results, **beside_svm(data, train, test),
+        "paper_table3_percent": PAPER_TABLE3, "config": as_dict({"diagnosis": settings}),
+        "timings_s": timings}
     if out_dir is None:
         timings["total_s"] = time.perf_counter() - t_all
         metrics["provenance"] = provenance()
@@ -134,7 +132,7 @@ def _write_outputs(out: Path, data: Dataset, metrics: dict, settings: DiagnosisS
                    model_path: str | Path | None = None, model_blob: bytes | None = None
                    ) -> None:
     """Write every output of :func:`run_diagnosis` into ``out``, all or nothing."""
-    t, timings, results = time.perf_counter(), metrics["timings_s"], metrics["observers"]
+    t, timings = time.perf_counter(), metrics["timings_s"]
     with atomic_outputs() as outs:
         if model_blob is not None:
             outs.path(model_path).write_bytes(model_blob)
@@ -143,12 +141,7 @@ def _write_outputs(out: Path, data: Dataset, metrics: dict, settings: DiagnosisS
                         dataset_metadata(data, settings, toml, metrics["samples"],
                                          metrics["seed"]))
         if settings.figures:
-            for name in data.features:
-                plot_residuals(data.examples, name, outs.path(out / f"residuals_{name}.png"),
-                               data.design.dt)
-            plot_energies({k: v[test] for k, v in data.features.items()}, data.label[test],
-                          outs.path(out / "energies.png"))
-            plot_confusion(results, outs.path(out / "confusion.png"))
+            write_figures(lambda name: outs.path(out / name), data, metrics["observers"], test)
         timings["write_s"] = time.perf_counter() - t
         timings["total_s"] = time.perf_counter() - t_all
         metrics["provenance"] = provenance()
