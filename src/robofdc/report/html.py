@@ -27,6 +27,8 @@ FIGURES: tuple[tuple[str, str], ...] = (
     ("extra_residuals_HVSO.png", "Beside Figs. 3-5: HVSO residuals (no counterpart in the paper)"),
     ("fig06_residual_energies.png", "Fig. 6: residual energies per class"),
     ("fig07_confusion_matrices.png", "Fig. 7: confusion matrices of the SVM per observer"),
+    ("extra_observer_quality.png", "Beside Table 3: observer quality per joint (fault-free "
+     "residual rms, fault-estimate error, detection delay, sensor-onset peak over the noise)"),
     ("fig08_position_tracking.png", "Fig. 8: position tracking of the FTC controllers"),
     ("fig09_actuator_position_difference.png", "Fig. 9: actuator fault, faulty - normal position"),
     ("fig10_sensor_position_difference.png", "Fig. 10: sensor fault, faulty - normal position"),
@@ -177,7 +179,62 @@ def _section_table3(metrics: Mapping[str, Any]) -> str:
                 f"({_e(next(iter(obs[names[0]].get('baselines', {}).values()), {}).get('train_samples', '-'))}"
                 " samples).</p>")
         out += _table(head3, rows3, ["l"])
+    return out + _section_classical(diag, names) + _section_quality(diag, names)
+
+
+def _section_classical(diag: Mapping[str, Any], names: Sequence[str]) -> str:
+    """The classical rule baseline's row beside the best SVM, and the time-only confound."""
+    cl, conf = diag.get("classical"), diag.get("confound")
+    if not cl and not conf:
+        return ""
+    obs = diag["observers"]
+    best = max(names, key=lambda n: obs[n]["accuracy"]["average"])
+    rows = []
+    if cl:
+        st = cl.get("settings", {})
+        rows.append([_td("classical: momentum residual + thresholds", "l")] +
+                    [_td(_pct(cl["accuracy"].get(r)), "ours") for r in paper.ROWS])
+    rows.append([_td(f"SVM + {_e(best)} (best observer)", "l")] +
+                [_td(_pct(obs[best]["accuracy"].get(r)), "ours") for r in paper.ROWS])
+    out = ("<h3>The classical baseline</h3><p>What practitioners use: the generalized-momentum "
+           "residual (De Luca &amp; Mattone 2003) on the nominal model"
+           + (" with the torque network" if cl and st.get("network") else "")
+           + (f", K = {_num(st.get('gain_per_s'))} 1/s, velocity from the measurement "
+              f"(low-pass {_num(st.get('velocity_cutoff_hz'))} Hz)" if cl else "")
+           + "; thresholds per joint at the "
+           + (f"{_e(cl.get('quantile'))} quantile" if cl else "-")
+           + " of the fault-free windows of the training runs; rule: persistent torque "
+             "residual = actuator, position step = sensor, both = actuator-sensor. Same test "
+             "windows as the SVMs.</p>")
+    out += _table(["method"] + [_e(r) for r in paper.ROWS], rows, ["l"])
+    if cl:
+        d = 100.0 * (obs[best]["accuracy"]["average"] - cl["accuracy"]["average"])
+        out += (f"<p>The best SVM {'beats' if d > 0 else 'does not beat'} the rules "
+                f"({d:+.1f} points average).</p>")
+    if conf:
+        out += (f'<p class="note">Confound: a classifier that sees only the window\'s start time '
+                f"scores {_pct(conf.get('time_only_accuracy'))} % average on the same split "
+                "(chance 25 %).</p>")
     return out
+
+
+def _section_quality(diag: Mapping[str, Any], names: Sequence[str]) -> str:
+    """Observer quality per joint (``observers.<NAME>.quality``), one row per measure."""
+    obs = diag["observers"]
+    have = [n for n in names if obs[n].get("quality")]
+    if not have:
+        return ""
+    keys = list(obs[have[0]]["quality"])
+    n = len(obs[have[0]]["quality"][keys[0]])
+    rows = [[_td(_e(name), "l"), _td(_e(k), "l")] +
+            [_td(_num(v, ".3g")) for v in obs[name]["quality"][k]]
+            for name in have for k in keys]
+    return ("<h3>Observer quality per joint</h3><p>On quality runs beside the data set "
+            "(fault-free, and one actuator and one sensor fault per joint at the "
+            "<code>[fault]</code> magnitudes); the unit is in the measure's name; "
+            "'-': not reached. These say why the table above comes out as it does.</p>"
+            + _table(["observer", "measure"] + [f"joint {j + 1}" for j in range(n)], rows,
+                     ["l", "l"]))
 
 
 def _section_table4(metrics: Mapping[str, Any]) -> str:
