@@ -17,6 +17,9 @@
   and at least ``min_fault_s`` of faulty time, with ``"post-onset"`` a window that
   starts at or after the onset; every other window is left out
   (:func:`candidate_windows`);
+* with ``fault_windows_per_run = N > 0`` only ``N`` fault windows of each fault run,
+  drawn at random, stay candidates (:func:`cap_fault_windows`), so that a class's
+  samples come from more runs;
 * each class keeps exactly ``samples / 4`` candidates, drawn at random without
   replacement (the simulated candidates outnumber them by a design margin).
 
@@ -132,6 +135,19 @@ def candidate_windows(fault_class: np.ndarray, onset_tick: np.ndarray, n_steps: 
     return run[keep], s[keep], label[keep]
 
 
+def cap_fault_windows(run: np.ndarray, start: np.ndarray, label: np.ndarray, cap: int,
+                      rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Keep at most ``cap`` fault windows (label > 0) of each run, drawn at random;
+    normal windows are kept. Arrays of shape (n_candidates,), sorted by run then start
+    (the order is kept)."""
+    fault = np.flatnonzero(label > 0)
+    order = fault[np.lexsort((rng.random(fault.size), run[fault]))]
+    first = np.searchsorted(run[order], run[order], side="left")
+    keep = np.ones(label.shape, dtype=bool)
+    keep[order[np.arange(order.size) - first >= cap]] = False
+    return run[keep], start[keep], label[keep]
+
+
 def design_runs(scenario: Scenario, settings: DiagnosisSettings, samples: int, seed: int,
                 margin: float = 0.1) -> RunDesign:
     """Choose the runs and the windows of a data set of ``samples`` samples.
@@ -168,6 +184,9 @@ def design_runs(scenario: Scenario, settings: DiagnosisSettings, samples: int, s
         post_mean = max(1.0, (window - fault_ticks) / hop + 1)
     else:
         post_mean = max(1.0, (n_steps - window - t_on / dt) / hop + 1)
+    cap = settings.fault_windows_per_run
+    if cap:
+        post_mean = min(post_mean, cap)
     runs_per_class = max(settings.min_runs_per_class,
                          int(math.ceil((1.0 + margin) * n_per_class / post_mean)))
 
@@ -202,6 +221,9 @@ def design_runs(scenario: Scenario, settings: DiagnosisSettings, samples: int, s
         run, start, label = candidate_windows(rc, onset_tick, n_steps, window, hop, warm,
                                               fault_ticks)
         counts = np.bincount(label, minlength=len(CLASSES))
+        if cap:  # at most cap fault windows of each fault run will be candidates
+            per_run = np.minimum(np.bincount(run[label > 0], minlength=rc.size), cap)
+            counts[1:] = np.bincount(rc, weights=per_run, minlength=len(CLASSES))[1:]
         if counts.min() >= n_per_class:
             break
         runs_per_class += max(1, int(math.ceil(runs_per_class * 0.1)))
@@ -220,8 +242,11 @@ def design_runs(scenario: Scenario, settings: DiagnosisSettings, samples: int, s
     else:
         run_steps = np.full(rc.shape, n_steps, dtype=np.int64)
 
+    _, s_pick, s_cap = _seeds(seed, 3)
+    if cap:
+        run, start, label = cap_fault_windows(run, start, label, cap,
+                                              np.random.default_rng(s_cap))
     # Exactly n_per_class windows per class, drawn without replacement.
-    _, s_pick = _seeds(seed, 2)
     pick_rng = np.random.default_rng(s_pick)
     keep = np.concatenate([pick_rng.choice(np.flatnonzero(label == c), n_per_class,
                                            replace=False) for c in range(len(CLASSES))])

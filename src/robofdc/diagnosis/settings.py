@@ -60,6 +60,10 @@ class DiagnosisSettings:
                         "run follows the [trajectory] reference itself")
     fault_joints: tuple[int, ...] = param((1, 2, 3, 4, 5, 6), "-",
                                           "joints a fault is drawn on, uniformly, 1..6")
+    fault_windows_per_run: int = param(0, "-", "at most this many of a fault run's fault "
+                                       "windows become candidates, drawn at random (0: all; "
+                                       "onset labels give 201 at the defaults): fewer windows "
+                                       "per run spread a class's samples over more runs")
     min_runs_per_class: int = param(8, "-", "fewest runs per class (so that a split by run "
                                     "has several runs per class on each side)")
     random_sign: bool = param(True, "-", "draw each fault's sign at random (else positive)")
@@ -105,6 +109,8 @@ class DiagnosisSettings:
             raise bad("fault_joints", "a non-empty list of joint numbers 1..6", self.fault_joints)
         set_field(self, "fault_joints",
                   tuple(check_int("fault_joints", j, low=1, high=6) for j in joints))
+        set_field(self, "fault_windows_per_run", check_int(
+            "fault_windows_per_run", self.fault_windows_per_run, low=0))
         set_field(self, "min_runs_per_class", check_int("min_runs_per_class",
                                                         self.min_runs_per_class, low=2))
         set_field(self, "random_sign", check_bool("random_sign", self.random_sign))
