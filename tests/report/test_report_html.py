@@ -258,3 +258,35 @@ def test_detection_table_when_present(make_metrics, figure_files):
         "actuator-sensor", "3", "80.0", "44.5", "54.0", "2.0", "70.0", "-0.03", "0.06", "0.970"]
     assert [c[1] for c in rows["sensor"]] == [
         "l", "", "ours", "ours", "", "", "ours", "", "ours", ""]
+
+
+def test_classical_row_confound_and_observer_quality(metrics, figure_files):
+    """The classical baseline's own row beside the best SVM, the verdict, the confound,
+    and the quality measures per observer and joint."""
+    d = metrics["diagnosis"]
+    d["classical"] = {"accuracy": {"normal": 0.97, "actuator": 0.31, "sensor": 0.88,
+                                   "actuator-sensor": 0.12, "average": 0.57},
+                      "confusion": [[1] * 4] * 4, "quantile": 0.999,
+                      "settings": {"gain_per_s": 25.0, "velocity_cutoff_hz": 10.0,
+                                   "network": True}}
+    d["confound"] = {"time_only_accuracy": 0.263}
+    for i, o in enumerate(d["observers"].values()):
+        o["quality"] = {"fault_free_torque_rms_Nm": [0.1 * (i + 1)] * 6,
+                        "actuator_detection_delay_s": [0.05, None, 0.07, 0.08, 0.09, 0.1]}
+    doc = report_html.render(metrics, figure_files)
+    head, rows = _table(doc, "The classical baseline")
+    assert head == ["method"] + list(paper.ROWS)
+    assert rows["classical: momentum residual + thresholds"][1:] == [
+        ("97.0", "ours"), ("31.0", "ours"), ("88.0", "ours"), ("12.0", "ours"), ("57.0", "ours")]
+    assert rows["SVM + ANHVSO (best observer)"][-1] == ("88.5", "ours")
+    assert "The best SVM beats the rules (+31.5 points average)" in doc
+    assert "scores 26.3 % average" in doc
+    p = _Tables()
+    p.feed(doc)
+    t = next(t for t in p.tables if t["heading"] == "Observer quality per joint")
+    assert t["head"] == ["observer", "measure"] + [f"joint {j}" for j in range(1, 7)]
+    cells = {(r[0][0], r[1][0]): [c[0] for c in r[2:]] for r in t["rows"]}
+    assert cells[("VSO", "fault_free_torque_rms_Nm")] == ["0.1"] * 6
+    assert cells[("ANHVSO", "actuator_detection_delay_s")][:2] == ["0.05", "-"]
+    d["classical"]["accuracy"]["average"] = 0.95
+    assert "does not beat the rules" in report_html.render(metrics, figure_files)
