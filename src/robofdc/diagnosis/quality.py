@@ -17,8 +17,8 @@ the key):
 * ``actuator_detection_delay_s``: time from the onset until the torque residual of
   joint ``j``, less its mean over the :data:`QUALITY_BASELINE_S` before the onset
   (the model mismatch's slow bias), first reaches half the fault and stays there for
-  :data:`QUALITY_HOLD_S` (None: never in the run; a residual whose noise crosses the
-  level and falls back has detected nothing);
+  :data:`QUALITY_HOLD_S` (None: never in the run, or the fault-free torque rms of the
+  joint is half the fault or more, so that crossing the level says nothing);
 * ``sensor_onset_peak_over_noise``: ``max |y_j - y_hat_j|`` over the window that
   starts at the onset (``window_s``), over the position-noise std of ``[noise]``
   (None without noise).
@@ -98,6 +98,7 @@ def quality_metrics(outputs: Mapping[str, Any], specs: Sequence[FaultSpec], dt: 
             "fault_free_torque_rms_Nm": _rms(o.torque_residual[normal, warm:], (0, 1)),
             "fault_free_position_rms_rad": _rms(o.position_residual[normal, warm:], (0, 1))}
         err, delay, peak = [], [], []
+        noisy = np.asarray(q["fault_free_torque_rms_Nm"])
         for j in range(n):
             i = act[j]
             on = int(np.ceil(specs[i].onset_s / dt - 1e-9))
@@ -109,7 +110,10 @@ def quality_metrics(outputs: Mapping[str, Any], specs: Sequence[FaultSpec], dt: 
             # whose noise crosses the level at once has not detected anything
             below = np.concatenate([[0], np.cumsum(np.sign(f) * r < 0.5 * abs(f))])
             ok = np.flatnonzero(below[hold:] - below[:-hold] == 0) if r.size >= hold else []
-            delay.append(float(ok[0] * dt) if len(ok) else None)
+            # a residual whose fault-free rms is half the fault or more crosses that level
+            # without any fault: its crossing time is no detection delay
+            found = len(ok) and noisy[j] < 0.5 * abs(f)
+            delay.append(float(ok[0] * dt) if found else None)
             i = sen[j]
             on = int(np.ceil(specs[i].onset_s / dt - 1e-9))
             p = np.max(np.abs(o.position_residual[i, on:on + window, j]))
