@@ -7,9 +7,14 @@ from robofdc.experiments import reproduce as rp
 
 
 def test_scale_plans():
-    from robofdc.diagnosis import PAPER_SAMPLES, QUICK_SAMPLES
+    from robofdc.diagnosis import PAPER_SAMPLES, DiagnosisSettings, design_runs
+    from robofdc.scenario import Scenario
     assert rp.scale_plan("paper").samples == PAPER_SAMPLES == 2_000_000
-    assert rp.scale_plan("quick").samples == QUICK_SAMPLES
+    quick = rp.scale_plan("quick")
+    # the quick scale's samples come from many runs with few windows each
+    d = design_runs(Scenario(), DiagnosisSettings(**quick.overrides["diagnosis"]),
+                    quick.samples, 0)
+    assert quick.samples == 10_000 and len(d.specs) == 364
     with pytest.raises(ConfigError, match="--scale"):
         rp.scale_plan("huge")
 

@@ -14,8 +14,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, required=True, help="output directory (replaced as a "
                    "whole, only once the new report is complete)")
     p.add_argument("--scale", default="quick",
-                   help="quick (default, ~40k samples) | paper (2,000,000 samples) | "
-                   "smoke (seconds; tests only)")
+                   help="quick (default, 10,000 samples from 364 runs) | paper (2,000,000 "
+                   "samples) | smoke (seconds; tests only)")
     p.add_argument("--seed", type=int_arg("--seed"), default=0, help="seed of every draw")
     p.add_argument("--config", type=Path, help="TOML configuration: scenario sections, "
                    "[observers], [diagnosis], [control] (keys: `robofdc config`)")

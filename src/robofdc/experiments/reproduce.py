@@ -117,13 +117,14 @@ class ScalePlan:
 
 
 def _scales() -> dict[str, ScalePlan]:
-    from robofdc.diagnosis import PAPER_SAMPLES, QUICK_SAMPLES
+    from robofdc.diagnosis import PAPER_SAMPLES
     return {
-        # `make run`: the stage owners' quick sizes, with the network trained on fewer
-        # fault-free runs and only the CART baseline (k-NN and the MLP dominate the
-        # time at this size); `--scale paper` runs every baseline
-        "quick": ScalePlan("quick", QUICK_SAMPLES, overrides={
-            "diagnosis": {"nn_train_runs": 4, "baselines": ["cart"]},
+        # `make run`: 10,000 samples from 364 runs (25 fault windows per fault run, not
+        # 201: ~23 test runs per class, not 11), the network on fewer fault-free runs,
+        # CART only (k-NN, MLP dominate the time here); `--scale paper` runs them all
+        "quick": ScalePlan("quick", 10_000, overrides={
+            "diagnosis": {"nn_train_runs": 4, "baselines": ["cart"],
+                          "fault_windows_per_run": 25},
         }),
         # the paper's data-set size (1.5 M train / 0.5 M test)
         "paper": ScalePlan("paper", PAPER_SAMPLES),
@@ -352,8 +353,8 @@ def reproduce(out_dir: str | Path, *, scale: str | ScalePlan = "quick", seed: in
         Directory of the report; replaced as a whole, only once the new one is
         complete (see the module docstring for its content).
     scale : {"quick", "paper", "smoke"} or ScalePlan
-        ``"quick"``: the stage owners' quick defaults (40,000 diagnosis samples, 3 s
-        control runs); ``"paper"``: 2,000,000 samples as in the paper; ``"smoke"``: a
+        ``"quick"``: 10,000 diagnosis samples from 364 runs (``docs/diagnosis.md``,
+        "The quick scale"), 3 s control runs; ``"paper"``: 2,000,000 samples as in the paper; ``"smoke"``: a
         few seconds of work for tests (not a result).
     seed : int
         Seed of every random draw (overrides ``[simulation] seed``).
