@@ -29,3 +29,19 @@ def test_compare_reports_a_broken_claim(metrics):
     assert comp["ftc_order"]["actuator"]["claim_holds"] is False
     assert any("Fig. 9 (actuator fault): the paper has AMFBVSC < FBVSC < BVSC" in d
                for d in diffs)
+
+
+def test_classical_baseline_and_confound_in_the_differences(metrics):
+    m = metrics
+    m["diagnosis"]["classical"] = {"accuracy": {"normal": 0.9, "actuator": 0.1, "sensor": 0.9,
+                                                "actuator-sensor": 0.1, "average": 0.5}}
+    m["diagnosis"]["confound"] = {"time_only_accuracy": 0.4}
+    comp, diffs = compare_with_paper(m)
+    assert comp["svm_minus_classical_pp"] == pytest.approx(88.5 - 50.0)
+    assert any("the SVM beats the rules" in d for d in diffs)
+    assert any("start time alone scores 40.0 %" in d for d in diffs)
+    m["diagnosis"]["classical"]["accuracy"]["average"] = 0.95
+    m["diagnosis"]["confound"]["time_only_accuracy"] = 0.26
+    _, diffs = compare_with_paper(m)
+    assert any("does not beat the rules" in d for d in diffs)
+    assert not any("Confound" in d for d in diffs)

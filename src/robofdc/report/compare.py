@@ -97,6 +97,19 @@ def compare_with_paper(metrics: Mapping[str, Any]) -> tuple[dict, list[str]]:
             diffs.append(f"Split effect, SVM + ANHVSO: {a_main:.1f} % split by "
                          f"{diag.get('split')}, {a_alt:.1f} % split {alt.get('split')} "
                          f"({a_alt - a_main:+.1f} points) on the same data set.")
+        cl = diag.get("classical")
+        if cl and obs:
+            best = max(obs, key=lambda n: obs[n]["accuracy"]["average"])
+            b, c = 100.0 * obs[best]["accuracy"]["average"], 100.0 * cl["accuracy"]["average"]
+            comp["svm_minus_classical_pp"] = b - c
+            diffs.append(f"Classical baseline (beyond the paper): thresholds on the "
+                         f"generalized-momentum residual score {c:.1f} % average; the best "
+                         f"SVM (+ {best}) {b:.1f} %: the SVM "
+                         f"{'beats' if b > c else 'does not beat'} the rules here.")
+        tc = (diag.get("confound") or {}).get("time_only_accuracy")
+        if tc is not None and tc > 0.35:
+            diffs.append(f"Confound: the window's start time alone scores {100 * tc:.1f} % "
+                         "average (chance 25 %).")
     ctl = metrics.get("control")
     if ctl:
         m = ctl["metrics"]
@@ -179,6 +192,10 @@ def summary_table(metrics: Mapping[str, Any]) -> str:
                 ref = paper.TABLE3.get(n, {}).get(r)
                 cells.append(f"{ours:>8.1f} / {'-' if ref is None else f'{ref:.1f}':>5}")
             lines.append(f"  {r:<16}" + "".join(f"{c:>16}" for c in cells))
+        cl = diag.get("classical")
+        if cl:
+            lines.append(f"  {'classical':<16}" + ", ".join(
+                f"{r} {100 * cl['accuracy'][r]:.1f}" for r in paper.ROWS))
     ctl = metrics.get("control")
     if ctl:
         m = ctl["metrics"]
