@@ -123,12 +123,14 @@ def plot_confusion(results: Mapping[str, Any], path) -> None:
     plt.close(fig)
 
 
-def plot_quality(quality: Mapping[str, Mapping[str, Any]], path) -> None:
+def plot_quality(quality: Mapping[str, Mapping[str, Any]], path,
+                 actuator_Nm: float | None = None) -> None:
     """Observer quality: one panel per key of
     :data:`~robofdc.diagnosis.quality.QUALITY_KEYS`, bars per joint and observer.
 
     ``quality``: observer -> key -> list of n_joints values (None: not reached, no
-    bar); torque, position and estimate errors on a log scale.
+    bar); torque, position and estimate errors on a log scale; ``actuator_Nm`` (the
+    quality runs' fault, N*m), when given, is drawn on the torque panels.
     """
     import matplotlib
     matplotlib.use("Agg")
@@ -140,8 +142,9 @@ def plot_quality(quality: Mapping[str, Mapping[str, Any]], path) -> None:
               "fault_free_position_rms_rad": ("fault-free position residual rms", "rad", True),
               "actuator_estimate_error_rms_Nm": ("actuator: fault-estimate error rms "
                                                  "after settling", "N m", True),
-              "actuator_detection_delay_s": ("actuator: torque residual at half the fault "
-                                             "after (none: never)", "s", False),
+              "actuator_detection_delay_s": ("actuator: torque residual holds half the "
+                                             "fault after (no bar: never, or its fault-free "
+                                             "rms is half the fault or more)", "s", False),
               "sensor_onset_peak_over_noise": ("sensor: position-residual peak at the onset "
                                                "/ noise std", "-", True)}
     fig, axes = plt.subplots(len(keys), 1, figsize=(10, 2.4 * len(keys)), squeeze=False)
@@ -154,8 +157,13 @@ def plot_quality(quality: Mapping[str, Mapping[str, Any]], path) -> None:
             joints = np.arange(1, v.size + 1)
             ax.bar(joints + (i - (len(names) - 1) / 2) * width, v, width,
                    color=OBSERVER_COLORS.get(name, "0.5"), label=name)
+        if actuator_Nm is not None and key.endswith("_Nm"):
+            ax.axhline(abs(actuator_Nm), color="k", ls="--", lw=0.8, label="fault")
         if log:
             ax.set_yscale("log")
+        else:
+            ax.set_ylim(bottom=0.0)
+        ax.set_xlim(0.5, len(quality[names[0]][key]) + 0.5)
         ax.set_xticks(np.arange(1, 7))
         ax.set_title(title, fontsize=9)
         ax.set_ylabel(f"[{unit}]")
@@ -178,4 +186,5 @@ def write_figures(path_of, data, results: Mapping[str, Any], test: np.ndarray) -
                   path_of("energies.png"))
     plot_confusion(results, path_of("confusion.png"))
     if data.quality is not None:
-        plot_quality(data.quality["observers"], path_of("quality.png"))
+        plot_quality(data.quality["observers"], path_of("quality.png"),
+                     data.quality["design"].get("actuator_Nm"))

@@ -138,8 +138,9 @@ def simulate_quality(scenario, settings, observers: Mapping[str, Any], plant, co
     quality : dict
         :func:`quality_metrics`.
     design : dict
-        What ``metrics.json`` records of the runs: ``runs``, ``onset_s``, ``settle_s``,
-        ``baseline_s``, ``seed``, ``duration_s``.
+        What ``metrics.json`` records of the runs: ``runs``, ``normal_runs``, the
+        fault magnitudes ``actuator_Nm``, ``sensor_deg``, ``onset_s``, ``settle_s``,
+        ``baseline_s``, ``hold_s``, ``seed``, ``duration_s``, ``units``.
     """
     from robofdc.seeds import sub_seed
     from robofdc.sim import run_observer, simulate_scenario
@@ -155,6 +156,7 @@ def simulate_quality(scenario, settings, observers: Mapping[str, Any], plant, co
     quality = quality_metrics(outs, specs, sim.dt, warm, window,
                               scenario.noise.position_std[:res.y.shape[2]])
     return quality, {"runs": len(specs), "normal_runs": QUALITY_NORMAL_RUNS,
+                     "actuator_Nm": specs[-1].actuator_Nm, "sensor_deg": specs[-1].sensor_deg,
                      "onset_s": specs[-1].onset_s, "settle_s": QUALITY_SETTLE_S,
                      "baseline_s": QUALITY_BASELINE_S, "hold_s": QUALITY_HOLD_S, "seed": qseed,
                      "duration_s": sim.duration_s, "units": dict(QUALITY_KEYS)}
