@@ -208,7 +208,7 @@ def _train_classifiers(campaign: Campaign, setup: Path, network, say) -> None:
     data = generate_dataset(campaign.base, settings, st.classifier_samples,
                             sub_seed(st.seed, 3),
                             observer_factory=lambda nominal, y, tau, dt: _bank(
-                                campaign, nominal, network))
+                                campaign, nominal, network), extras=False)
     for name, X in data.features.items():
         model = make_svm("linear", C=settings.C, loss=settings.loss, seed=0)
         with warnings.catch_warnings():

@@ -7,7 +7,10 @@ Pipeline of :func:`generate_dataset`: train the NHVSO/ANHVSO torque network on
 designed runs (:func:`robofdc.diagnosis.design.design_runs`) in chunks of
 ``chunk_runs``, each run on its own reference (numba-batched closed loop, baseline
 computed-torque PID) -> run each observer offline on the recorded ``(y, tau_meas)``
--> residual energies of the kept windows (paper Eq. 23, :mod:`robofdc.features`).
+-> residual energies of the kept windows (paper Eq. 23, :mod:`robofdc.features`);
+beside them the observers' quality on separate runs (:mod:`robofdc.diagnosis.quality`)
+and, on the same runs and windows, the classical baseline's statistics
+(:mod:`robofdc.detection.momentum`, :mod:`robofdc.diagnosis.classical`).
 
 The on-disk form is ``dataset.parquet`` (:func:`dataset_columns`, :func:`dataset_metadata`,
 :func:`read_dataset`).
@@ -103,7 +106,8 @@ class Dataset(NamedTuple):
 
 def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: int, seed: int,
                      *, observer_factory: ObserverFactory | None = None, gains=None,
-                     progress: Callable[[str], None] | None = None) -> Dataset:
+                     progress: Callable[[str], None] | None = None,
+                     extras: bool = True) -> Dataset:
     """Simulate the designed runs and compute every observer's residual energies.
 
     Parameters
@@ -121,6 +125,9 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
         For the default factory.
     progress : callable, optional
         Called with a one-line status message.
+    extras : bool
+        Also the quality runs and the classical baseline's statistics (``Dataset.quality``,
+        ``Dataset.classical``; None without them).
 
     Returns
     -------
@@ -160,8 +167,8 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
     timings["nn_train_s"] = time.perf_counter() - t
     names = list(observers)
     t = time.perf_counter()
-    quality, quality_design = simulate_quality(scenario, settings, observers, plant,
-                                               controller, seed)
+    quality = (simulate_quality(scenario, settings, observers, plant, controller, seed)
+               if extras else None)
     timings["quality_s"] = time.perf_counter() - t
     say(f"observers ready ({', '.join(names)}); simulating {len(design.specs)} runs")
     # the classical baseline: the nominal model with the network the NHVSO has (if any)
@@ -180,7 +187,7 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
     n_joints = plant.n_joints
     classical = {k: np.empty((n, n_joints), dtype=np.float32) for k in ("torque", "step")}
     bounds = np.searchsorted(design.run, np.arange(0, len(design.specs) + 1))
-    sim_s = obs_s = 0.0
+    sim_s = obs_s = cl_s = 0.0
     chunk = settings.chunk_runs
     for ci, r0 in enumerate(range(0, len(design.specs), chunk)):
         r1 = min(r0 + chunk, len(design.specs))
@@ -212,15 +219,18 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
             ch = residual_channels(out.position_residual, out.torque_residual)
             feats[name][rows] = energy_at(ch, local, design.start[rows], design.window)
             del out, ch
-        if local.size:
+        obs_s += time.perf_counter() - t
+        t = time.perf_counter()
+        if local.size and extras:
             m = momentum_residual(nominal, res.y, res.tau_meas, dt, mom, network)
             ct, cs = window_statistics(m, local, design.start[rows], design.window, tail)
             classical["torque"][rows], classical["step"][rows] = ct, cs
             del m
-        obs_s += time.perf_counter() - t
+        cl_s += time.perf_counter() - t
         say(f"runs {r1}/{len(design.specs)}")
     timings["simulate_s"] = sim_s
     timings["observers_features_s"] = obs_s
+    timings["classical_s"] = cl_s
 
     t = time.perf_counter()
     examples = example_runs(scenario, observers, ex_res)
@@ -237,8 +247,9 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
                    examples, timings, observers,
                    {**classical, "settings": {
                        "gain_per_s": mom.gain_per_s, "velocity_cutoff_hz": mom.velocity_cutoff_hz,
-                       "torque_tail_ticks": tail, "network": network is not None}},
-                   {"observers": quality, "design": quality_design})
+                       "step_fit_ticks": mom.step_fit_ticks, "torque_tail_ticks": tail,
+                       "network": network is not None}} if extras else None,
+                   {"observers": quality[0], "design": quality[1]} if extras else None)
 
 
 def example_runs(scenario: Scenario, observers: Mapping[str, Any], res) -> dict:
