@@ -20,7 +20,7 @@ Outputs of ``reproduce(out_dir)``::
                                  differs between identical runs (wall times, dates and
                                  the provenance block of :mod:`robofdc.provenance`:
                                  versions, commit, peak memory)
-    out_dir/figures/fig02_*.png .. fig11_*.png (+ extra_residuals_HVSO.png)
+    out_dir/figures/fig02_*.png .. fig11_*.png (+ extra_*.png: HVSO, observer quality)
     out_dir/config.toml          the complete configuration used (all sections)
     out_dir/dataset.parquet      the diagnosis data set (when [diagnosis] save_dataset)
     out_dir/diagnosis/, control/ the stages' own outputs
