@@ -150,3 +150,20 @@ def test_quality_delay_is_none_for_a_residual_that_never_holds_half_the_fault():
     q = quality_metrics({"A": o._replace(torque_residual=noisy)}, specs, 1e-3, 800, 300,
                         np.full(6, 1e-5))["A"]
     assert q["actuator_detection_delay_s"] == [None] * 6
+
+
+def test_time_matched_normal_windows_remove_the_time_confound():
+    sc = Scenario()
+    st = DiagnosisSettings(fault_windows_per_run=25, normal_windows="time-matched")
+    d = design_runs(sc, st, 10_000, 0)
+    assert np.bincount(d.label).tolist() == [2500] * 4
+    train, test = split_indices(d.label, d.run, d.run_class, "run", 0.25, 0)
+    # 0.301 with normal_windows = "all" (docs/diagnosis.md, "The confound")
+    assert time_only_accuracy(d.start * d.dt, d.label, train, test) < 0.27
+    # the normal windows' start times now follow the fault windows'
+    t = d.start * d.dt
+    q = [0.1, 0.5, 0.9]
+    np.testing.assert_allclose(np.quantile(t[d.label == 0], q),
+                               np.quantile(t[d.label > 0], q), atol=0.03)
+    with pytest.raises(Exception, match="normal_windows"):
+        DiagnosisSettings(normal_windows="late")

@@ -148,6 +148,34 @@ def cap_fault_windows(run: np.ndarray, start: np.ndarray, label: np.ndarray, cap
     return run[keep], start[keep], label[keep]
 
 
+def time_matched_weights(start: np.ndarray, label: np.ndarray, bin_ticks: int) -> np.ndarray:
+    """Draw probabilities of the normal candidates that give the drawn normal windows the
+    start-time distribution of the fault windows.
+
+    The starts are binned (``bin_ticks`` wide); a normal candidate in bin ``b`` gets a
+    weight proportional to ``fault share of b / normal share of b`` (bins without fault
+    windows a millionth of the mean weight, so that a draw never runs out).
+
+    Parameters
+    ----------
+    start, label : ndarray of shape (n_candidates,)
+        First tick and class of every candidate.
+    bin_ticks : int
+
+    Returns
+    -------
+    ndarray of shape (n_normal_candidates,)
+        Probabilities (sum 1) in the order of ``np.flatnonzero(label == 0)``.
+    """
+    b = (start - start.min()) // max(1, int(bin_ticks))
+    nb = int(b.max()) + 1
+    fault = np.bincount(b[label > 0], minlength=nb) / max(1, int(np.sum(label > 0)))
+    normal = np.bincount(b[label == 0], minlength=nb) / max(1, int(np.sum(label == 0)))
+    w = np.where(normal > 0, fault / np.maximum(normal, 1e-300), 0.0)[b[label == 0]]
+    w = np.maximum(w, 1e-6 * max(w.mean(), 1e-300))
+    return w / w.sum()
+
+
 def design_runs(scenario: Scenario, settings: DiagnosisSettings, samples: int, seed: int,
                 margin: float = 0.1) -> RunDesign:
     """Choose the runs and the windows of a data set of ``samples`` samples.
@@ -248,8 +276,11 @@ def design_runs(scenario: Scenario, settings: DiagnosisSettings, samples: int, s
                                               np.random.default_rng(s_cap))
     # Exactly n_per_class windows per class, drawn without replacement.
     pick_rng = np.random.default_rng(s_pick)
-    keep = np.concatenate([pick_rng.choice(np.flatnonzero(label == c), n_per_class,
-                                           replace=False) for c in range(len(CLASSES))])
+    weights = (time_matched_weights(start, label, window // 10) if settings.normal_windows
+               == "time-matched" else None)
+    keep = np.concatenate([pick_rng.choice(
+        np.flatnonzero(label == c), n_per_class, replace=False,
+        p=weights if c == 0 else None) for c in range(len(CLASSES))])
     keep.sort()  # candidates are in (run, start) order already
     # drawn for the final run order, so that run i's reference is a function of (seed, i)
     if settings.motion == "varied":

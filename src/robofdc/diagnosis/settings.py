@@ -30,6 +30,8 @@ SPLITS: tuple[str, ...] = ("run", "random")
 LABELLINGS: tuple[str, ...] = ("onset", "post-onset")
 #: Which reference each run follows (``[diagnosis] motion``).
 MOTIONS: tuple[str, ...] = ("varied", "fixed")
+#: Which normal candidates the normal samples come from (``[diagnosis] normal_windows``).
+NORMAL_WINDOWS: tuple[str, ...] = ("all", "time-matched")
 #: Default total number of samples of the command (a quick run); 2,000,000 is paper scale.
 QUICK_SAMPLES = 40_000
 PAPER_SAMPLES = 2_000_000
@@ -64,6 +66,10 @@ class DiagnosisSettings:
                                        "windows become candidates, drawn at random (0: all; "
                                        "onset labels give 201 at the defaults): fewer windows "
                                        "per run spread a class's samples over more runs")
+    normal_windows: str = param("all", "-", "which normal candidates the normal samples "
+                                "are drawn from: all (uniformly) | time-matched (weighted so "
+                                "that their start times have the fault windows' distribution: "
+                                "the start time then says nothing about normal vs fault)")
     min_runs_per_class: int = param(8, "-", "fewest runs per class (so that a split by run "
                                     "has several runs per class on each side)")
     random_sign: bool = param(True, "-", "draw each fault's sign at random (else positive)")
@@ -111,6 +117,8 @@ class DiagnosisSettings:
                   tuple(check_int("fault_joints", j, low=1, high=6) for j in joints))
         set_field(self, "fault_windows_per_run", check_int(
             "fault_windows_per_run", self.fault_windows_per_run, low=0))
+        set_field(self, "normal_windows", check_choice("normal_windows", self.normal_windows,
+                                                       NORMAL_WINDOWS))
         set_field(self, "min_runs_per_class", check_int("min_runs_per_class",
                                                         self.min_runs_per_class, low=2))
         set_field(self, "random_sign", check_bool("random_sign", self.random_sign))
