@@ -120,12 +120,12 @@ def _scales() -> dict[str, ScalePlan]:
     from robofdc.diagnosis import PAPER_SAMPLES
     return {
         # `make run`: 10,000 samples from 364 runs (25 fault windows per fault run, not
-        # 201: ~23 test runs per class, not 11), the network on fewer fault-free runs,
-        # CART only (k-NN, MLP dominate the time here); `--scale paper` runs them all
-        "quick": ScalePlan("quick", 10_000, overrides={
-            "diagnosis": {"nn_train_runs": 4, "baselines": ["cart"],
-                          "fault_windows_per_run": 25},
-        }),
+        # 201: ~23 test runs per class, not 11), normal windows at the fault windows'
+        # times, the network on fewer fault-free runs, CART only (k-NN, MLP dominate
+        # the time here); `--scale paper` runs them all
+        "quick": ScalePlan("quick", 10_000, overrides={"diagnosis": {
+            "nn_train_runs": 4, "baselines": ["cart"], "fault_windows_per_run": 25,
+            "normal_windows": "time-matched"}}),
         # the paper's data-set size (1.5 M train / 0.5 M test)
         "paper": ScalePlan("paper", PAPER_SAMPLES),
         # a few seconds of work, for tests and smoke checks only (not a result)
