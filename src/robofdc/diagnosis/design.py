@@ -21,7 +21,9 @@
   drawn at random, stay candidates (:func:`cap_fault_windows`), so that a class's
   samples come from more runs;
 * each class keeps exactly ``samples / 4`` candidates, drawn at random without
-  replacement (the simulated candidates outnumber them by a design margin).
+  replacement (the simulated candidates outnumber them by a design margin); with
+  ``normal_windows = "time-matched"`` the normal ones with the fault windows'
+  start-time distribution (:func:`time_matched_weights`).
 
 ``docs/diagnosis.md`` ("Data-set design, and why") gives the reasons.
 """
