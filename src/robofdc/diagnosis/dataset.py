@@ -7,7 +7,10 @@ Pipeline of :func:`generate_dataset`: train the NHVSO/ANHVSO torque network on
 designed runs (:func:`robofdc.diagnosis.design.design_runs`) in chunks of
 ``chunk_runs``, each run on its own reference (numba-batched closed loop, baseline
 computed-torque PID) -> run each observer offline on the recorded ``(y, tau_meas)``
--> residual energies of the kept windows (paper Eq. 23, :mod:`robofdc.features`).
+-> residual energies of the kept windows (paper Eq. 23, :mod:`robofdc.features`);
+beside them the observers' quality on separate runs (:mod:`robofdc.diagnosis.quality`)
+and, on the same runs and windows, the classical baseline's statistics
+(:mod:`robofdc.detection.momentum`, :mod:`robofdc.diagnosis.classical`).
 
 The on-disk form is ``dataset.parquet`` (:func:`dataset_columns`, :func:`dataset_metadata`,
 :func:`read_dataset`).
@@ -25,6 +28,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from robofdc.diagnosis.design import REFERENCE_SEED_KEY, RunDesign, design_runs
+from robofdc.diagnosis.quality import simulate_quality
 from robofdc.diagnosis.settings import OBSERVERS, DiagnosisSettings
 from robofdc.faults import CLASSES, FaultSpec
 from robofdc.features import energy_at, feature_names, residual_channels
@@ -81,6 +85,14 @@ class Dataset(NamedTuple):
         Seconds spent per stage.
     observers : dict of str -> Observer
         The observers the features come from (what :mod:`robofdc.persist` saves).
+    classical : dict
+        The classical baseline's window statistics (:mod:`robofdc.diagnosis.classical`),
+        same windows as ``features``: ``"torque"`` (N*m) and ``"step"`` (rad), ndarray
+        of shape (n_samples, n_joints), float32; ``"settings"``: its gain, velocity
+        cut-off, torque tail (ticks) and whether the network is in its model.
+    quality : dict
+        ``{"observers": {name: {key: per joint}}, "design": {...}}``
+        (:mod:`robofdc.diagnosis.quality`).
     """
 
     features: dict
@@ -92,6 +104,8 @@ class Dataset(NamedTuple):
     examples: dict
     timings: dict
     observers: dict | None = None
+    classical: dict | None = None
+    quality: dict | None = None
 
     @property
     def n_joints(self) -> int:
@@ -101,7 +115,8 @@ class Dataset(NamedTuple):
 
 def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: int, seed: int,
                      *, observer_factory: ObserverFactory | None = None, gains=None,
-                     progress: Callable[[str], None] | None = None) -> Dataset:
+                     progress: Callable[[str], None] | None = None,
+                     extras: bool = True) -> Dataset:
     """Simulate the designed runs and compute every observer's residual energies.
 
     Parameters
@@ -119,12 +134,17 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
         For the default factory.
     progress : callable, optional
         Called with a one-line status message.
+    extras : bool
+        Also the quality runs and the classical baseline's statistics (``Dataset.quality``,
+        ``Dataset.classical``; None without them).
 
     Returns
     -------
     Dataset
     """
     from robofdc.control import baseline_controller  # numba kernels: loaded when needed
+    from robofdc.detection.momentum import (MomentumSettings, momentum_residual,
+                                            window_statistics)
     from robofdc.sim import run_observer, simulate_scenario
 
     say = progress or (lambda msg: None)
@@ -156,7 +176,15 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
     del tr
     timings["nn_train_s"] = time.perf_counter() - t
     names = list(observers)
+    t = time.perf_counter()
+    quality = (simulate_quality(scenario, settings, observers, plant, controller, seed)
+               if extras else None)
+    timings["quality_s"] = time.perf_counter() - t
     say(f"observers ready ({', '.join(names)}); simulating {len(design.specs)} runs")
+    # the classical baseline: the nominal model with the network the NHVSO has (if any)
+    network = getattr(observers.get("NHVSO"), "network", None)
+    mom = MomentumSettings()
+    tail = settings.fault_ticks(scenario.simulation.rate_hz)
 
     # Figure runs: the scenario's [fault] joint and magnitudes, onset mid-range, on the
     # base reference whatever the motion (so that the figures compare like with like).
@@ -165,9 +193,11 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
                      for k in FAULT_KINDS_ORDER]
     ex_res = None
     n = design.run.shape[0]
-    feats = {name: np.empty((n, 2 * plant.n_joints), dtype=np.float32) for name in names}
+    n_joints = plant.n_joints
+    feats = {name: np.empty((n, 2 * n_joints), dtype=np.float32) for name in names}
+    classical = {k: np.empty((n, n_joints), dtype=np.float32) for k in ("torque", "step")}
     bounds = np.searchsorted(design.run, np.arange(0, len(design.specs) + 1))
-    sim_s = obs_s = 0.0
+    sim_s = obs_s = cl_s = 0.0
     chunk = settings.chunk_runs
     for ci, r0 in enumerate(range(0, len(design.specs), chunk)):
         r1 = min(r0 + chunk, len(design.specs))
@@ -200,9 +230,17 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
             feats[name][rows] = energy_at(ch, local, design.start[rows], design.window)
             del out, ch
         obs_s += time.perf_counter() - t
+        t = time.perf_counter()
+        if local.size and extras:
+            m = momentum_residual(nominal, res.y, res.tau_meas, dt, mom, network)
+            ct, cs = window_statistics(m, local, design.start[rows], design.window, tail)
+            classical["torque"][rows], classical["step"][rows] = ct, cs
+            del m
+        cl_s += time.perf_counter() - t
         say(f"runs {r1}/{len(design.specs)}")
     timings["simulate_s"] = sim_s
     timings["observers_features_s"] = obs_s
+    timings["classical_s"] = cl_s
 
     t = time.perf_counter()
     examples = example_runs(scenario, observers, ex_res)
@@ -216,7 +254,12 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
         if not np.all(np.isfinite(f)):
             raise FloatingPointError(f"observer {name} produced non-finite residuals")
     return Dataset(feats, design.label, design.run, design.start, fault_joint, design,
-                   examples, timings, observers)
+                   examples, timings, observers,
+                   {**classical, "settings": {
+                       "gain_per_s": mom.gain_per_s, "velocity_cutoff_hz": mom.velocity_cutoff_hz,
+                       "step_fit_ticks": mom.step_fit_ticks, "torque_tail_ticks": tail,
+                       "network": network is not None}} if extras else None,
+                   {"observers": quality[0], "design": quality[1]} if extras else None)
 
 
 def example_runs(scenario: Scenario, observers: Mapping[str, Any], res) -> dict:
@@ -248,7 +291,8 @@ def dataset_columns(data: Dataset) -> dict[str, np.ndarray]:
     ``ref_frequency_scale1..6`` (factors on ``[trajectory]`` ``amplitude_deg``,
     ``frequency_hz``) and ``ref_phase_deg1..6`` (deg; float32; with ``motion = "fixed"``
     1, 1 and ``phase_deg``), then ``<OBSERVER>.E_pos1 .. <OBSERVER>.E_tau6`` (float32,
-    rad^2 and (N*m)^2) for every observer.
+    rad^2 and (N*m)^2) for every observer, then the classical baseline's statistics
+    ``classical.torque1..6`` (N*m) and ``classical.step1..6`` (rad; float32).
     """
     cols: dict[str, np.ndarray] = {
         "run": data.run.astype(np.int32), "t_start_s": data.start * data.design.dt,
@@ -260,6 +304,10 @@ def dataset_columns(data: Dataset) -> dict[str, np.ndarray]:
     for name, X in data.features.items():
         for k, f in enumerate(feature_names(X.shape[1] // 2)):
             cols[f"{name}.{f}"] = X[:, k]
+    for stat in ("torque", "step"):
+        X = (data.classical or {}).get(stat)
+        for j in range(0 if X is None else X.shape[1]):
+            cols[f"classical.{stat}{j + 1}"] = X[:, j]
     return cols
 
 
@@ -275,6 +323,7 @@ def dataset_metadata(data: Dataset, settings: DiagnosisSettings, config_toml: st
                 "window_ticks": data.design.window, "hop_ticks": data.design.hop,
                 "dt_s": data.design.dt, "classes": list(CLASSES), "motion": settings.motion,
                 "units": {"E_pos": "rad^2", "E_tau": "(N*m)^2", "t_start_s": "s",
+                          "classical.torque": "N*m", "classical.step": "rad",
                           **REFERENCE_UNITS}})}
 
 

@@ -20,7 +20,7 @@ Outputs of ``reproduce(out_dir)``::
                                  differs between identical runs (wall times, dates and
                                  the provenance block of :mod:`robofdc.provenance`:
                                  versions, commit, peak memory)
-    out_dir/figures/fig02_*.png .. fig11_*.png (+ extra_residuals_HVSO.png)
+    out_dir/figures/fig02_*.png .. fig11_*.png (+ extra_*.png: HVSO, observer quality)
     out_dir/config.toml          the complete configuration used (all sections)
     out_dir/dataset.parquet      the diagnosis data set (when [diagnosis] save_dataset)
     out_dir/diagnosis/, control/ the stages' own outputs
@@ -59,7 +59,7 @@ FIGURE_FILES: dict[str, str] = {
     "fig05": "fig05_residuals_ANHVSO.png",
     "extra_hvso": "extra_residuals_HVSO.png",
     "fig06": "fig06_residual_energies.png",
-    "fig07": "fig07_confusion_matrices.png",
+    "fig07": "fig07_confusion_matrices.png", "quality": "extra_observer_quality.png",
     "fig08": "fig08_position_tracking.png",
     "fig09": "fig09_actuator_position_difference.png",
     "fig10": "fig10_sensor_position_difference.png",
@@ -72,7 +72,7 @@ _STAGE_FIGURES: dict[str, tuple[str, str]] = {
     "fig05": ("diagnosis", "residuals_ANHVSO.png"),
     "extra_hvso": ("diagnosis", "residuals_HVSO.png"),
     "fig06": ("diagnosis", "energies.png"),
-    "fig07": ("diagnosis", "confusion.png"),
+    "fig07": ("diagnosis", "confusion.png"), "quality": ("diagnosis", "quality.png"),
     "fig08": ("control", "fig08_position_tracking.png"),
     "fig09": ("control", "fig09_actuator_position_difference.png"),
     "fig10": ("control", "fig10_sensor_position_difference.png"),
@@ -117,14 +117,14 @@ class ScalePlan:
 
 
 def _scales() -> dict[str, ScalePlan]:
-    from robofdc.diagnosis import PAPER_SAMPLES, QUICK_SAMPLES
+    from robofdc.diagnosis import PAPER_SAMPLES
     return {
-        # `make run`: the stage owners' quick sizes, with the network trained on fewer
-        # fault-free runs and only the CART baseline (k-NN and the MLP dominate the
-        # time at this size); `--scale paper` runs every baseline
-        "quick": ScalePlan("quick", QUICK_SAMPLES, overrides={
-            "diagnosis": {"nn_train_runs": 64, "nn_train_samples": 2500, "baselines": ["cart"]},
-        }),
+        # `make run`: 10,000 samples from 364 runs (25 fault windows per fault run: ~23
+        # test runs per class), normal windows at the fault windows' times, the network
+        # on 64 runs thinned to 2,500 samples, CART only; `--scale paper` runs them all
+        "quick": ScalePlan("quick", 10_000, overrides={"diagnosis": {
+            "nn_train_runs": 64, "nn_train_samples": 2500, "baselines": ["cart"],
+            "fault_windows_per_run": 25, "normal_windows": "time-matched"}}),
         # the paper's data-set size (1.5 M train / 0.5 M test)
         "paper": ScalePlan("paper", PAPER_SAMPLES),
         # a few seconds of work, for tests and smoke checks only (not a result)
@@ -351,8 +351,8 @@ def reproduce(out_dir: str | Path, *, scale: str | ScalePlan = "quick", seed: in
         Directory of the report; replaced as a whole, only once the new one is
         complete (see the module docstring for its content).
     scale : {"quick", "paper", "smoke"} or ScalePlan
-        ``"quick"``: the stage owners' quick defaults (40,000 diagnosis samples, 3 s
-        control runs); ``"paper"``: 2,000,000 samples as in the paper; ``"smoke"``: a
+        ``"quick"``: 10,000 diagnosis samples from 364 runs (``docs/diagnosis.md``,
+        "The quick scale"), 3 s control runs; ``"paper"``: 2,000,000 samples as in the paper; ``"smoke"``: a
         few seconds of work for tests (not a result).
     seed : int
         Seed of every random draw (overrides ``[simulation] seed``).
