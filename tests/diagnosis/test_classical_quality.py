@@ -120,7 +120,7 @@ def _outputs(specs, n_steps, dt, rng):
         elif s.kind == "sensor":
             pr[i, np.argmax(on), j] = 20 * 1e-5
     z = np.zeros_like(tr)
-    return ObserverOutput(z, z, th, pr, tr)
+    return ObserverOutput(z, z, th, pr, tr, z)
 
 
 def test_quality_measures_keys_units_and_values():
