@@ -125,7 +125,7 @@ def _outputs(specs, n_steps, dt, rng):
 
 def test_quality_measures_keys_units_and_values():
     sc, st = Scenario(), DiagnosisSettings()
-    specs = quality_specs(sc, st)
+    specs = quality_specs(sc, st, 6)
     assert [s.kind for s in specs].count("none") == 4 and len(specs) == 16
     dt, n_steps = 1e-3, 3000
     out = {"A": _outputs(specs, n_steps, dt, np.random.default_rng(3))}
@@ -143,7 +143,7 @@ def test_quality_measures_keys_units_and_values():
 
 def test_quality_delay_is_none_for_a_residual_that_never_holds_half_the_fault():
     sc, st = Scenario(), DiagnosisSettings()
-    specs = quality_specs(sc, st)
+    specs = quality_specs(sc, st, 6)
     o = _outputs(specs, 3000, 1e-3, np.random.default_rng(4))
     noise = np.random.default_rng(5).standard_normal(o.torque_residual.shape)
     noisy = o.torque_residual + 0.5 * noise  # crosses half the fault at once, never holds

@@ -52,7 +52,7 @@ QUALITY_KEYS: dict[str, str] = {
     "sensor_onset_peak_over_noise": "-"}
 
 
-def quality_specs(scenario, settings, n_joints: int = 6) -> list[FaultSpec]:
+def quality_specs(scenario, settings, n_joints: int) -> list[FaultSpec]:
     """The quality runs: fault-free, then actuator on joint 1..n, then sensor on 1..n."""
     onset = 0.5 * (settings.onset_min_s + settings.onset_max_s)
     base = replace(scenario.fault, actuator_Nm=abs(scenario.fault.actuator_Nm),
@@ -144,7 +144,7 @@ def simulate_quality(scenario, settings, observers: Mapping[str, Any], plant, co
     """
     from robofdc.seeds import sub_seed
     from robofdc.sim import run_observer, simulate_scenario
-    specs = quality_specs(scenario, settings)
+    specs = quality_specs(scenario, settings, plant.n_joints)
     qseed = sub_seed(seed, QUALITY_SEED_KEY)
     traj = scenario.trajectory
     refs = traj.draw(qseed, len(specs)) if settings.motion == "varied" else traj
