@@ -137,6 +137,8 @@ def evaluate(features: Mapping[str, np.ndarray], label: np.ndarray, train: np.nd
     y_tr, y_te = label[train], label[test]
     sub = stratified_subset(y_tr, settings.baseline_train_samples,
                             np.random.default_rng(np.random.SeedSequence([seed, 7])))
+    sub_te = stratified_subset(y_te, settings.baseline_test_samples,
+                               np.random.default_rng(np.random.SeedSequence([seed, 9])))
     out: dict[str, Any] = {}
     for name, X in features.items():
         X_tr, X_te = X[train].astype(float), X[test].astype(float)
@@ -172,10 +174,11 @@ def evaluate(features: Mapping[str, np.ndarray], label: np.ndarray, train: np.nd
             est.fit(X_tr[sub], y_tr[sub])
             b_fit = time.perf_counter() - t
             t = time.perf_counter()
-            bp = est.predict(X_te)
-            entry["baselines"][b] = {"accuracy": class_accuracy(y_te, bp),
-                                     "confusion": confusion(y_te, bp).tolist(),
-                                     "train_samples": int(sub.size), "fit_s": b_fit,
+            bp = est.predict(X_te[sub_te])
+            entry["baselines"][b] = {"accuracy": class_accuracy(y_te[sub_te], bp),
+                                     "confusion": confusion(y_te[sub_te], bp).tolist(),
+                                     "train_samples": int(sub.size),
+                                     "test_samples": int(sub_te.size), "fit_s": b_fit,
                                      "predict_s": time.perf_counter() - t}
         out[name] = entry
     return out

@@ -90,6 +90,10 @@ class DiagnosisSettings:
     baseline_train_samples: int = param(100_000, "-",
                                         "training samples of each baseline, stratified "
                                         "random subset of the training set; 0 = all")
+    baseline_test_samples: int = param(100_000, "-",
+                                       "baselines scored on a stratified subset of the test "
+                                       "set of this size (0: all): k-NN prediction grows "
+                                       "with test x train samples")
     knn_neighbors: int = param(5, "-", "k of the k-NN baseline")
     nn_train_runs: int = param(256, "-", "fault-free runs the NHVSO/ANHVSO network is trained "
                                "on (each with its own reference when motion = \"varied\")")
@@ -140,6 +144,8 @@ class DiagnosisSettings:
         set_field(self, "baselines", tuple(check_choice("baselines", b, BASELINES) for b in names))
         set_field(self, "baseline_train_samples", check_int(
             "baseline_train_samples", self.baseline_train_samples, low=0))
+        set_field(self, "baseline_test_samples", check_int(
+            "baseline_test_samples", self.baseline_test_samples, low=0))
         set_field(self, "knn_neighbors", check_int("knn_neighbors", self.knn_neighbors, low=1))
         set_field(self, "nn_train_runs", check_int("nn_train_runs", self.nn_train_runs,
                                                    low=1, high=100_000))
