@@ -226,3 +226,29 @@ def test_tiny_diagnose_of_another_robot(tiny_config, tmp_path, capsys, robot, n)
     assert f'name = "{robot}"' in (out / "config.toml").read_text()
     for name in ("VSO", "ANHVSO"):
         assert np.asarray(m["observers"][name]["confusion"]).shape == (4, 4)
+
+
+def test_momentum_features_add_their_own_columns(tiny_config, tmp_path):
+    """``momentum_features = true``: each observer scored again on its energies plus the
+    classical statistics, ``<OBSERVER>+momentum`` beside it."""
+    from robofdc.diagnosis import with_momentum_features
+    from robofdc.io import read_table
+    out = tmp_path / "mf"
+    cfg = tmp_path / "mf.toml"
+    cfg.write_text(TINY.replace('baselines = ["cart", "knn"]', "baselines = []")
+                   + "figures = false\nmomentum_features = true\n")
+    assert main(["diagnose", "--config", str(cfg), "--samples", "2000", "--out", str(out)]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    base = ["VSO", "HVSO", "NHVSO", "ANHVSO"]
+    assert list(m["observers"]) == base + [f"{n}+momentum" for n in base]
+    table = (out / "table3.txt").read_text()
+    assert "ANHVSO+momentum ours" in table.splitlines()[1]
+    cols, _ = read_table(out / "dataset.parquet")
+    assert not any("+momentum" in c for c in cols)  # the data set holds no copies
+    # content: energies first, then T_1..n, then S_1..n
+    feats = {"A": np.arange(8, dtype=np.float32).reshape(2, 4)}
+    cl = {"torque": np.array([[10, 11], [12, 13]]), "step": np.array([[20, 21], [22, 23]])}
+    got = with_momentum_features(feats, cl)
+    assert set(got) == {"A", "A+momentum"}
+    np.testing.assert_array_equal(got["A+momentum"],
+                                  [[0, 1, 2, 3, 10, 11, 20, 21], [4, 5, 6, 7, 12, 13, 22, 23]])

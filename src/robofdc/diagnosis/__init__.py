@@ -34,7 +34,7 @@ from robofdc.diagnosis.classical import CLASSICAL_QUANTILE, evaluate_classical, 
 from robofdc.diagnosis.evaluation import (PAPER_TABLE3, TIME_ONLY_MIN_LEAF, beside_svm,
                                           evaluate, format_table3, time_only_accuracy,
                                           score_saved_dataset, split_indices, split_summary,
-                                          stratified_subset)
+                                          stratified_subset, with_momentum_features)
 from robofdc.diagnosis.figures import (plot_confusion, plot_energies, plot_quality,
                                        plot_residuals, write_figures)
 from robofdc.diagnosis.quality import QUALITY_KEYS, quality_metrics, simulate_quality
@@ -54,4 +54,5 @@ __all__ = ["CLASSICAL_QUANTILE", "CONFIG_SECTIONS", "Dataset", "DiagnosisSetting
            "motion_summary", "plot_confusion", "plot_energies", "plot_quality",
            "plot_residuals", "quality_metrics", "read_dataset", "rule_classes",
            "score_saved_dataset", "simulate_quality", "split_indices", "split_summary",
-           "stratified_subset", "time_only_accuracy", "write_figures"]
+           "stratified_subset", "time_only_accuracy", "with_momentum_features",
+           "write_figures"]

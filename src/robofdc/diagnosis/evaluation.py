@@ -301,6 +301,23 @@ def split_summary(data, train: np.ndarray, test: np.ndarray,
     }
 
 
+def with_momentum_features(features: Mapping[str, np.ndarray], classical: Mapping[str, Any]
+                           ) -> dict[str, np.ndarray]:
+    """Every observer's energies plus the classical window statistics, as extra columns.
+
+    ``<OBSERVER>+momentum`` holds the observer's ``2 n`` energies followed by the
+    ``n`` persistent-torque statistics ``T_j`` (N*m) and the ``n`` position steps ``S_j``
+    (rad) of :mod:`robofdc.diagnosis.classical` (non-negative, so the SVM's ``log10``
+    applies to them as to the energies). The statistics come from the momentum residual
+    and the measurement, not from the observer: they add the one-tick step that an
+    energy over a whole window dilutes, and a torque level over the window's end.
+    """
+    extra = np.concatenate([np.asarray(classical["torque"], dtype=np.float32),
+                            np.asarray(classical["step"], dtype=np.float32)], axis=1)
+    return {**features, **{f"{name}+momentum": np.concatenate([x, extra], axis=1)
+                           for name, x in features.items()}}
+
+
 def format_table3(metrics: Mapping[str, Any]) -> str:
     """Paper Table 3 beside ours (SVM per observer, per-class accuracy, %), then the
     classical baseline's row and the time-only confound when the metrics have them.

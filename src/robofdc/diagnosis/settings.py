@@ -100,6 +100,10 @@ class DiagnosisSettings:
     nn_train_samples: int = param(10_000, "-", "network training samples: the runs' ticks "
                                   "thinned to about this many (before augmentation)")
     chunk_runs: int = param(128, "-", "runs simulated together (memory ~ 1.5 MB per run-second)")
+    momentum_features: bool = param(False, "-", "also score each observer on its energies "
+                                    "plus the classical window statistics (persistent "
+                                    "momentum residual, position step): columns "
+                                    "<OBSERVER>+momentum of Table 3")
     save_dataset: bool = param(True, "-", "write dataset.parquet (features, labels, run, time)")
     figures: bool = param(True, "-", "write the figures")
 
@@ -153,6 +157,8 @@ class DiagnosisSettings:
                                                       low=10, high=10_000_000))
         set_field(self, "chunk_runs", check_int("chunk_runs", self.chunk_runs, low=1,
                                                 high=100_000))
+        set_field(self, "momentum_features", check_bool("momentum_features",
+                                                        self.momentum_features))
         set_field(self, "save_dataset", check_bool("save_dataset", self.save_dataset))
         set_field(self, "figures", check_bool("figures", self.figures))
 

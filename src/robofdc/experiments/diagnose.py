@@ -23,7 +23,8 @@ from robofdc.diagnosis import (PAPER_TABLE3, QUICK_SAMPLES, SPLITS, Dataset, Dia
                                ObserverFactory, beside_svm, check_kernels, check_samples,
                                check_time_base, config_toml, dataset_columns, dataset_metadata,
                                evaluate, format_table3, generate_dataset, motion_summary,
-                               split_indices, split_summary, write_figures)
+                               split_indices, split_summary, with_momentum_features,
+                               write_figures)
 from robofdc.errors import bad
 from robofdc.faults import CLASSES
 from robofdc.features import feature_names
@@ -85,8 +86,10 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
     train, test = split_indices(data.label, data.run, data.design.run_class, split,
                                 settings.test_fraction, seed)
     t, fitted = time.perf_counter(), {}
-    results = evaluate(data.features, data.label, train, test, settings, kernels, seed,
-                       progress, fitted=fitted)
+    feats = (with_momentum_features(data.features, data.classical)
+             if settings.momentum_features and data.classical else data.features)
+    results = evaluate(feats, data.label, train, test, settings, kernels, seed, progress,
+                       fitted=fitted)
     for name, q in (data.quality or {}).get("observers", {}).items():
         results[name]["quality"] = q
     timings = {**data.timings, "classify_s": time.perf_counter() - t}
@@ -95,8 +98,8 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
     if model_path is not None:
         from robofdc.persist import model_from_training, model_to_bytes
         model_blob = model_to_bytes(model_from_training(
-            scenario, settings, data.observers, fitted, data.features, data.label, train,
-            kernels[0], toml))
+            scenario, settings, data.observers, {k: fitted[k] for k in data.features},
+            data.features, data.label, train, kernels[0], toml))
     metrics: dict[str, Any] = {
         "robofdc_version": __version__, "samples": samples, "split": split,
         "kernel": kernels[0], "kernels": list(kernels), "seed": seed,
