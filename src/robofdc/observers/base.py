@@ -170,7 +170,7 @@ def _advance(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th, w
              age, tnn, y, tau, dt, tmp):
     """Advance one robot's observer by one tick, in place (see module docstring).
 
-    ``age`` is a length-1 view of the run's tick counter; ``tmp`` scratch (9, n).
+    ``age`` is a length-1 view of the run's tick counter; ``tmp`` scratch (8, n).
     """
     n = x1.shape[0]
     if age[0] == 1.0:
@@ -194,13 +194,13 @@ def _advance(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th, w
     mu7 = gv[_G_MU7]
     psi = gv[_G_PSI]
     w = tmp[0]
-    bias = tmp[2]
-    acc = tmp[3]
-    aux = tmp[4]
-    ct = tmp[5]
-    grav = tmp[6]
-    fr = tmp[7]
-    zero = tmp[8]
+    bias = tmp[1]
+    acc = tmp[2]
+    aux = tmp[3]
+    ct = tmp[4]
+    grav = tmp[5]
+    fr = tmp[6]
+    zero = tmp[7]
     for i in range(n):
         zero[i] = 0.0
         w[i] = y[i] - x1[i]
@@ -274,7 +274,7 @@ def _step_batch(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th
                 age, tnn, y, tau, dt):
     N, n = x1.shape
     for k in nb.prange(N):
-        tmp = np.empty((9, n))
+        tmp = np.empty((8, n))
         _advance(kind, use_nn, use_fz, gv, p, net, fz, x1[k], x2[k], dl[k], z[k], mass[k],
                  r[k], th[k], wp[k], up[k], age[k:k + 1], tnn[k], y[k], tau[k], dt, tmp)
 
@@ -284,7 +284,7 @@ def _step_serial(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, t
                  age, tnn, y, tau, dt):
     # the same loop without thread dispatch: small batches from the Python protocol
     N, n = x1.shape
-    tmp = np.empty((9, n))
+    tmp = np.empty((8, n))
     for k in range(N):
         _advance(kind, use_nn, use_fz, gv, p, net, fz, x1[k], x2[k], dl[k], z[k], mass[k],
                  r[k], th[k], wp[k], up[k], age[k:k + 1], tnn[k], y[k], tau[k], dt, tmp)
@@ -295,7 +295,7 @@ def _run_batch(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th,
                age, tnn, Y, TAU, dt, o_pos, o_vel, o_fault, o_pres, o_tres, o_tnn):
     N, T, n = Y.shape
     for k in nb.prange(N):
-        tmp = np.empty((9, n))
+        tmp = np.empty((8, n))
         a1 = x1[k]
         a2 = x2[k]
         for t in range(T):
