@@ -427,6 +427,9 @@ def load_model(path: str | Path) -> DiagnosisModel:
         # format 1 observers reported the first-order torque residual: the classifiers
         # of such a file were trained on it
         gains = replace(gains, residual_cutoff=0.0)
+    if "rest_hold_speed" not in doc.get("observers", {}):
+        # written before the stick-aware residual: its classifiers saw residuals never held
+        gains = replace(gains, rest_hold_speed=0.0)
     bank = observer_bank(nominal, network, gains)
     unknown = [n for n in names if n not in bank]
     if unknown:

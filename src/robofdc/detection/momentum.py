@@ -60,7 +60,15 @@ class MomentumSettings:
                                 "0.09 of the encoder's std (0.27 at 30: it grows with the "
                                 "cube of the span)")
 
+    rest_hold_speed: float = param(0.02, "rad/s", "stick-aware residual: while a joint's "
+                                   "filtered velocity is below this, its friction is "
+                                   "unknown (whatever holds it), so its residual is held "
+                                   "(as ObserverGains.rest_hold_speed, the same 0.02 rad/s "
+                                   "and reason); 0: never held")
+
     def __post_init__(self) -> None:
+        set_field(self, "rest_hold_speed", check_real("rest_hold_speed", self.rest_hold_speed,
+                                                      low=0.0, high=1e3))
         set_field(self, "gain_per_s", check_real("gain_per_s", self.gain_per_s, low=0.0,
                                                  low_open=True, high=1e4))
         set_field(self, "velocity_cutoff_hz", check_real(
@@ -100,7 +108,7 @@ class MomentumResidual(NamedTuple):
 
 
 @nb.njit(cache=True, parallel=True)
-def _momentum_batch(p, net, Y, TAU, dt, K, alpha, w, R, V, D):
+def _momentum_batch(p, net, Y, TAU, dt, K, alpha, w, hold, R, V, D):
     N, T, n = Y.shape
     L = w.shape[0]
     for k in nb.prange(N):
@@ -152,7 +160,10 @@ def _momentum_batch(p, net, Y, TAU, dt, K, alpha, w, R, V, D):
                 pf[i] = pm if t == 1 else pf[i] + alpha * (pm - pf[i])
                 if t == 1:
                     z[i] = pf[i]  # p(0): the residual starts at zero
-                r[i] = K * (pf[i] - z[i])
+                if abs(v[i]) < hold:  # at rest: hold r, restart the integral from it
+                    z[i] = pf[i] - r[i] / K
+                else:
+                    r[i] = K * (pf[i] - z[i])
                 R[k, t, i] = r[i]
                 V[k, t, i] = v[i]
 
@@ -192,7 +203,7 @@ def momentum_residual(nominal, y: np.ndarray, tau: np.ndarray, dt: float,
     net = (network if network is not None else TorqueNetwork.zeros(n)).arrays()
     out = [np.empty(y.shape) for _ in range(3)]
     _momentum_batch(nominal.params, net, y, tau, dt, s.gain_per_s, s.alpha(dt),
-                    s.prediction_weights(), *out)
+                    s.prediction_weights(), s.rest_hold_speed, *out)
     return MomentumResidual(*out)
 
 

@@ -58,7 +58,7 @@ KIND_FIRST_ORDER = 0   # VSO, Eq. 8-9
 KIND_HIGHER_ORDER = 1  # HVSO family, Eq. 10-21
 
 # layout of the packed gain vector passed to the kernels
-_G_MU1, _G_MU2, _G_MU3, _G_MU7, _G_PSI, _G_KE, _G_KED, _G_EPS, _G_RC = range(9)
+_G_MU1, _G_MU2, _G_MU3, _G_MU7, _G_PSI, _G_KE, _G_KED, _G_EPS, _G_RC, _G_RH = range(10)
 
 _NEWTON_ITERS = 60
 
@@ -267,11 +267,17 @@ def _advance(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th, w
             th[i] = t
     # new mass matrix and momentum residual at the new prior state
     dyn.mass_matrix(p, x1, mass)
+    hold = gv[_G_RH]
     for i in range(n):
         pm = 0.0
         for j in range(n):
             pm += mass[i, j] * x2[j]
-        r[i] = psi * (pm - z[i])
+        if abs(x2[i]) < hold:
+            # joint i judged at rest: its friction is whatever holds it, so its torque
+            # balance is unknown; hold r_i and restart the integral from it
+            z[i] = pm - r[i] / psi
+        else:
+            r[i] = psi * (pm - z[i])
     # the reported residual: r through a second pole (velocity-estimate noise)
     a = 1.0 - math.exp(-gv[_G_RC] * dt) if gv[_G_RC] > 0.0 else 1.0
     for i in range(n):
@@ -383,7 +389,7 @@ class SlidingObserver:
         g = self.gains
         mu1, mu2, mu3, mu7 = self._injection_gains()
         return np.array([mu1, mu2, mu3, mu7, g.psi, g.fuzzy_e_scale, g.fuzzy_e_dot_scale,
-                         g.boundary_layer, g.residual_cutoff])
+                         g.boundary_layer, g.residual_cutoff, g.rest_hold_speed])
 
     # -- protocol ---------------------------------------------------------------------
     def init(self, y0: np.ndarray, dt: float) -> ObserverState:

@@ -109,6 +109,15 @@ class ObserverGains:
         "accuracy than the noise (docs/diagnosis.md). 0: the first-order residual of "
         "Eq. 2-6")
 
+    rest_hold_speed: float = param(
+        0.02, "rad/s",
+        "stick-aware momentum residual: while a joint's velocity estimate is below this "
+        "speed its friction is whatever holds it (unknown within +-breakaway), so its "
+        "residual is held and the momentum integral restarted from it (De Luca & Mattone's "
+        "residual assumes a known friction). 0.02 rad/s is the speed below which the "
+        "network and the identification do not trust a sample either (9 std of HVSO's "
+        "velocity-estimate noise). 0: never held (the paper's residual)")
+
     def __post_init__(self) -> None:
         set_field(self, "vso_mu1", _pos("vso_mu1", self.vso_mu1))
         set_field(self, "vso_mu2", _pos("vso_mu2", self.vso_mu2, allow_zero=True))
@@ -122,6 +131,8 @@ class ObserverGains:
         set_field(self, "psi", _pos("psi", self.psi, high=1e5))
         set_field(self, "residual_cutoff", _pos("residual_cutoff", self.residual_cutoff,
                                                 allow_zero=True, high=1e5))
+        set_field(self, "rest_hold_speed", _pos("rest_hold_speed", self.rest_hold_speed,
+                                                allow_zero=True, high=1e3))
         set_field(self, "boundary_layer", _pos("boundary_layer", self.boundary_layer,
                                                allow_zero=True, high=1.0))
 
