@@ -99,13 +99,36 @@ def energy_at(residuals: np.ndarray, run: np.ndarray, start: np.ndarray, window:
     if run.size and (start.min() < 0 or start.max() + window > n_steps):
         raise bad("window", f"windows inside the {n_steps} ticks of a run",
                   f"start {start.min()}..{start.max()} with length {window}")
-    # Cumulative sum with a leading zero: E = c[s + W] - c[s]. Subtracting two
-    # float64 partial sums loses at most ~1e-16 of the run's total energy, far below
-    # the measurement-noise energy of one window.
-    c = np.zeros((n_runs, n_steps + 1, n_ch))
-    np.cumsum(np.square(r), axis=1, out=c[:, 1:])
-    e = c[run, start + window] - c[run, start]
+    e = window_sum_at(np.square(r), run, start, window)
     return np.maximum(e, 0.0, out=e)  # rounding can give -1e-30 where r == 0
+
+
+def window_sum_at(values: np.ndarray, run: np.ndarray, start: np.ndarray, window: int
+                  ) -> np.ndarray:
+    """Sums ``sum_{k=start}^{start+window-1} values[run, k]`` of selected windows.
+
+    Parameters
+    ----------
+    values : ndarray of shape (n_runs, n_steps, n_channels)
+    run, start : ndarray of shape (n_samples,), int
+        Run index and first tick of each window (inside the run: not checked here).
+    window : int
+        Window length, ticks.
+
+    Returns
+    -------
+    ndarray of shape (n_samples, n_channels)
+    """
+    v = np.asarray(values, dtype=float)
+    n_runs, n_steps, n_ch = v.shape
+    # Cumulative sum with a leading zero: S = c[s + W] - c[s]. Subtracting two float64
+    # partial sums loses at most ~1e-16 of the run's total, far below one window's
+    # measurement-noise energy.
+    c = np.zeros((n_runs, n_steps + 1, n_ch))
+    np.cumsum(v, axis=1, out=c[:, 1:])
+    run = np.asarray(run, dtype=np.int64)
+    start = np.asarray(start, dtype=np.int64)
+    return c[run, start + window] - c[run, start]
 
 
 class ResidualEnergy(TransformerMixin, BaseEstimator):

@@ -91,23 +91,39 @@ def predict(stats: Mapping[str, np.ndarray], thresholds: Mapping[str, np.ndarray
     return rule_classes(over["torque"], over["step"])
 
 
+def observable_scores(y: np.ndarray, pred: np.ndarray, observable: np.ndarray | None
+                      ) -> dict[str, Any]:
+    """``accuracy_observable`` and ``confusion_observable`` of predictions on the
+    windows flagged observable (empty without flags; a class without an observable
+    window scores NaN)."""
+    if observable is None:
+        return {}
+    o = np.asarray(observable, dtype=bool)
+    return {"accuracy_observable": class_accuracy(y[o], pred[o]),
+            "confusion_observable": confusion(y[o], pred[o]).tolist()}
+
+
 def evaluate_classical(stats: Mapping[str, np.ndarray], label: np.ndarray, train: np.ndarray,
                        test: np.ndarray, quantile: float = CLASSICAL_QUANTILE,
-                       settings: Mapping[str, Any] | None = None) -> dict[str, Any]:
+                       settings: Mapping[str, Any] | None = None,
+                       observable: np.ndarray | None = None) -> dict[str, Any]:
     """Fit the thresholds on the training set and score the rule on the test set.
 
     Returns
     -------
     dict
         ``accuracy`` (per class and ``average``, fractions), ``confusion`` (4x4
-        counts, row = true class), ``quantile``, ``thresholds`` (``torque_Nm``,
-        ``position_step_rad``: per joint), ``settings`` (as given, else
-        ``stats["settings"]`` if there).
+        counts, row = true class), with ``observable`` (n_samples,) also
+        ``accuracy_observable`` and ``confusion_observable`` on the observable test
+        windows, ``quantile``, ``thresholds`` (``torque_Nm``, ``position_step_rad``:
+        per joint), ``settings`` (as given, else ``stats["settings"]`` if there).
     """
     h = fit_thresholds(stats, label, train, quantile)
     pred = predict({k: np.asarray(stats[k])[test] for k in STATISTICS}, h)
     y = np.asarray(label)[test]
     return {"accuracy": class_accuracy(y, pred), "confusion": confusion(y, pred).tolist(),
+            **observable_scores(y, pred, None if observable is None
+                                else np.asarray(observable)[test]),
             "quantile": quantile,
             "thresholds": {"torque_Nm": h["torque"].tolist(),
                            "position_step_rad": h["step"].tolist()},

@@ -27,7 +27,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from robofdc.diagnosis.design import REFERENCE_SEED_KEY, RunDesign, design_runs
+from robofdc.diagnosis.design import (REFERENCE_SEED_KEY, RunDesign, design_runs,
+                                      observable_windows)
 from robofdc.diagnosis.quality import simulate_quality
 from robofdc.diagnosis.settings import OBSERVERS, DiagnosisSettings
 from robofdc.errors import bad
@@ -37,6 +38,8 @@ from robofdc.identify.nominal import identified_nominal
 from robofdc.scenario import Scenario, build_models
 from robofdc.seeds import sub_seed
 from robofdc.trajectory import REFERENCE_UNITS, ReferenceBatch
+from robofdc.window_features import (block_names, feature_set_label, parse_feature_set,
+                                     rest_flags, window_blocks)
 
 #: Fault kinds of the figure runs (:func:`example_runs`), in the order of :data:`CLASSES`.
 FAULT_KINDS_ORDER = ("none", "actuator", "sensor", "actuator-sensor")
@@ -103,6 +106,13 @@ class Dataset(NamedTuple):
         (``[model] source``) and, for ``"identified"``, ``identification``
         (:func:`robofdc.identify.identify_runs`'s metrics, on the first
         ``[model] identify_runs`` network-training runs).
+    observable : ndarray of shape (n_samples,), bool
+        Whether the sample's fault could be seen, from the plant's true state
+        (:func:`robofdc.diagnosis.design.observable_windows`); True for normal samples.
+    extra_features : dict of str -> ndarray of shape (n_samples, n_columns), float32
+        The other columns of Table 3: ``<OBSERVER><suffix>`` for every further
+        ``[diagnosis] feature_sets`` entry (:mod:`robofdc.window_features`) and
+        ``<OBSERVER>@plant<suffix>`` for the ``oracle`` observers, built on the plant.
     """
 
     features: dict
@@ -117,6 +127,8 @@ class Dataset(NamedTuple):
     classical: dict | None = None
     quality: dict | None = None
     nominal: dict | None = None
+    observable: np.ndarray | None = None
+    extra_features: dict | None = None
 
     @property
     def n_joints(self) -> int:
@@ -209,6 +221,11 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
             raise bad(f"extra_observers[{name!r}]", "an Observer (name, init, output, step)",
                       type(obs).__name__)
         observers[name] = obs
+    oracle = {}
+    if settings.oracle:  # the ceiling of model knowledge: the same observers on the plant
+        bank = default_observers(plant, tr.y, tr.tau_meas, dt, gains,
+                                 max_samples=settings.nn_train_samples)
+        oracle = {f"{name}@plant": bank[name] for name in settings.oracle}
     del tr
     timings["nn_train_s"] = time.perf_counter() - t
     names = list(observers)
@@ -232,6 +249,17 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
     n_joints = plant.n_joints
     feats = {name: np.empty((n, 2 * n_joints), dtype=np.float32) for name in names}
     classical = {k: np.empty((n, n_joints), dtype=np.float32) for k in ("torque", "step")}
+    sets = [parse_feature_set("feature_sets", f) for f in settings.feature_sets]
+    if any("momentum" in b for b in sets) and not extras:
+        raise bad("feature_sets", "no momentum block without the classical statistics "
+                  "(extras)", list(settings.feature_sets))
+    columns = [(name, obs, b) for name, obs in {**observers, **oracle}.items() for b in sets
+               if name in oracle or b != ("energy",)]
+    extra = {f"{name}{feature_set_label(b)}": np.empty(
+        (n, sum(len(block_names(k, n_joints)) if k != "energy" else 2 * n_joints for k in b)),
+        dtype=np.float32) for name, _, b in columns}
+    observable = np.ones(n, dtype=bool)
+    need_rest = any("rest" in b for b in sets)
     bounds = np.searchsorted(design.run, np.arange(0, len(design.specs) + 1))
     sim_s = obs_s = cl_s = 0.0
     chunk = settings.chunk_runs
@@ -258,14 +286,11 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
             ex_res = res.select(slice(k, None))
             res = res.select(slice(0, k))
         sim_s += time.perf_counter() - t
-        t = time.perf_counter()
         local = design.run[rows] - r0
-        for name, obs in (observers.items() if local.size else ()):
-            out = run_observer(obs, res.y, res.tau_meas, dt)
-            ch = residual_channels(out.position_residual, out.torque_residual)
-            feats[name][rows] = energy_at(ch, local, design.start[rows], design.window)
-            del out, ch
-        obs_s += time.perf_counter() - t
+        if local.size:
+            observable[rows] = observable_windows(
+                res.qd, design.specs[r0:r1], local, design.start[rows], design.window,
+                design.label[rows], tail, dt)
         t = time.perf_counter()
         if local.size and extras:
             m = momentum_residual(nominal, res.y, res.tau_meas, dt, mom, network)
@@ -273,6 +298,24 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
             classical["torque"][rows], classical["step"][rows] = ct, cs
             del m
         cl_s += time.perf_counter() - t
+        t = time.perf_counter()
+        rest = (rest_flags(res.y, dt, settings.rest_speed_rad_s) if need_rest and local.size
+                else None)
+        start = design.start[rows]
+        for name, obs in ({**observers, **oracle}.items() if local.size else ()):
+            out = run_observer(obs, res.y, res.tau_meas, dt)
+            ch = residual_channels(out.position_residual, out.torque_residual)
+            if name in feats:
+                feats[name][rows] = energy_at(ch, local, start, design.window)
+            for cname, cobs, b in columns:
+                if cname == name:
+                    mom_cols = (np.concatenate([classical["torque"][rows],
+                                                classical["step"][rows]], axis=1)
+                                if "momentum" in b else None)
+                    extra[f"{name}{feature_set_label(b)}"][rows] = window_blocks(
+                        b, ch, rest, local, start, design.window, mom_cols)
+            del out, ch
+        obs_s += time.perf_counter() - t
         say(f"runs {r1}/{len(design.specs)}")
     timings["simulate_s"] = sim_s
     timings["observers_features_s"] = obs_s
@@ -286,7 +329,7 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
                            dtype=np.int8)
     fault_joint = np.where(design.label > 0, run_joint[design.run], 0).astype(np.int8)
     timings["dataset_s"] = time.perf_counter() - t0
-    for name, f in feats.items():
+    for name, f in {**feats, **extra}.items():
         if not np.all(np.isfinite(f)):
             raise FloatingPointError(f"observer {name} produced non-finite residuals")
     return Dataset(feats, design.label, design.run, design.start, fault_joint, design,
@@ -296,7 +339,7 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
                        "step_fit_ticks": mom.step_fit_ticks, "torque_tail_ticks": tail,
                        "network": network is not None}} if extras else None,
                    {"observers": quality[0], "design": quality[1]} if extras else None,
-                   nominal_info)
+                   nominal_info, observable, extra)
 
 
 def example_runs(scenario: Scenario, observers: Mapping[str, Any], res) -> dict:
@@ -327,8 +370,10 @@ def dataset_columns(data: Dataset) -> dict[str, np.ndarray]:
     for normal samples), the run's reference ``ref_amplitude_scale1..6``,
     ``ref_frequency_scale1..6`` (factors on ``[trajectory]`` ``amplitude_deg``,
     ``frequency_hz``) and ``ref_phase_deg1..6`` (deg; float32; with ``motion = "fixed"``
-    1, 1 and ``phase_deg``), then ``<OBSERVER>.E_pos1 .. <OBSERVER>.E_tau6`` (float32,
-    rad^2 and (N*m)^2) for every observer, then the classical baseline's statistics
+    1, 1 and ``phase_deg``), ``observable`` (:func:`robofdc.diagnosis.design.observable_windows`), then
+    ``<OBSERVER>.E_pos1 .. <OBSERVER>.E_tau6`` (float32, rad^2 and (N*m)^2) for every
+    observer and Table 3 column (``<OBSERVER>+level.E_pos1 .. L_tau6`` and so on,
+    :func:`robofdc.window_features.block_names`), then the classical baseline's statistics
     ``classical.torque1..6`` (N*m) and ``classical.step1..6`` (rad; float32).
     """
     cols: dict[str, np.ndarray] = {
@@ -338,8 +383,13 @@ def dataset_columns(data: Dataset) -> dict[str, np.ndarray]:
     if data.design.references is not None:
         for name, per_run in data.design.references.columns().items():
             cols[name] = per_run.astype(np.float32)[data.run]
-    for name, X in data.features.items():
-        for k, f in enumerate(feature_names(X.shape[1] // 2)):
+    if data.observable is not None:
+        cols["observable"] = data.observable
+    n = data.n_joints
+    for name, X in {**data.features, **(data.extra_features or {})}.items():
+        suffix = name.split("+", 1)[1].split("+") if "+" in name else []
+        names = list(feature_names(n)) + [c for b in suffix for c in block_names(b, n)]
+        for k, f in enumerate(names):
             cols[f"{name}.{f}"] = X[:, k]
     for stat in ("torque", "step"):
         X = (data.classical or {}).get(stat)

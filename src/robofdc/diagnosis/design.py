@@ -291,3 +291,55 @@ def design_runs(scenario: Scenario, settings: DiagnosisSettings, samples: int, s
         references = ReferenceBatch.fixed(scenario.trajectory, len(specs))
     return RunDesign(specs, rc, run[keep], start[keep], label[keep], window, hop, n_steps, dt,
                      run_steps.astype(np.int64), references)
+
+
+def observable_windows(qd: np.ndarray, specs, run: np.ndarray, start: np.ndarray,
+                       window: int, label: np.ndarray, fault_ticks: int, dt: float
+                       ) -> np.ndarray:
+    """Whether each window's fault could be seen at all, from the plant's true velocity.
+
+    * An actuator (or actuator-sensor) window is observable when its faulty joint
+      slides (true velocity not exactly zero: the stick-slip plant holds a resting
+      joint at zero to round-off) on at least ``fault_ticks`` of the window's faulty
+      ticks: while the joint rests, a fault below the breakaway torque moves nothing.
+    * A sensor window is observable when it holds the onset (the step in the
+      measurement; the observers follow the offset afterwards).
+    * Normal windows are always observable (always scored).
+
+    Parameters
+    ----------
+    qd : ndarray of shape (n_runs, n_steps, n_joints)
+        True joint velocity of the runs, rad/s.
+    specs : sequence of FaultSpec
+        The runs' faults (index = ``run``).
+    run, start, label : ndarray of shape (n_samples,)
+        Run (index into ``qd``), first tick and class of each window.
+    window, fault_ticks : int
+        Window length and least faulty sliding ticks (``min_fault_s``), ticks.
+    dt : float
+        Tick period, s.
+
+    Returns
+    -------
+    ndarray of shape (n_samples,), bool
+    """
+    out = np.ones(run.shape, dtype=bool)
+    onset = np.asarray([int(np.ceil(s.onset_s / dt - 1e-9)) for s in specs], dtype=np.int64)
+    joint = np.asarray([s.joint[0] - 1 if s.kind != "none" else 0 for s in specs])
+    end = start + window
+    on = onset[run]
+    sensor = label == CLASSES.index("sensor")
+    out[sensor] = (start[sensor] <= on[sensor]) & (on[sensor] < end[sensor])
+    act = np.flatnonzero((label == CLASSES.index("actuator"))
+                         | (label == CLASSES.index("actuator-sensor")))
+    if act.size:
+        sliding = (qd[:, :, :] != 0.0)
+        # sliding ticks of the faulty joint from the onset (or the window start) to the end
+        cum = np.zeros((qd.shape[0], qd.shape[1] + 1, qd.shape[2]))
+        np.cumsum(sliding, axis=1, out=cum[:, 1:])
+        r, j = run[act], joint[run[act]]
+        lo = np.maximum(start[act], on[act])
+        n_slide = cum[r, end[act], j] - cum[r, lo, j]
+        out[act] = n_slide >= fault_ticks
+    return out
+

@@ -19,7 +19,7 @@ import numpy as np
 from sklearn.exceptions import ConvergenceWarning
 
 from robofdc.classify import class_accuracy, confusion, make_baseline, make_svm
-from robofdc.diagnosis.classical import evaluate_classical
+from robofdc.diagnosis.classical import evaluate_classical, observable_scores
 from robofdc.diagnosis.settings import OBSERVERS, SPLITS, DiagnosisSettings, check_kernels
 from robofdc.errors import bad
 from robofdc.faults import CLASSES
@@ -115,19 +115,26 @@ def stratified_subset(y: np.ndarray, n: int, rng: np.random.Generator) -> np.nda
 def evaluate(features: Mapping[str, np.ndarray], label: np.ndarray, train: np.ndarray,
              test: np.ndarray, settings: DiagnosisSettings, kernel: str | Sequence[str],
              seed: int, progress: Callable[[str], None] | None = None,
-             fitted: dict | None = None) -> dict[str, Any]:
+             fitted: dict | None = None, observable: np.ndarray | None = None,
+             fault_joint: np.ndarray | None = None) -> dict[str, Any]:
     """Train the SVM(s) (and the baselines) per observer and score them on the test set.
 
     ``kernel`` is one kernel or several (each gets its own SVM); the first is the
     headline. ``fitted``, when given, receives each observer's trained SVM pipeline of
-    the first kernel by name.
+    the first kernel by name. ``observable`` (n_samples,), bool, when given, adds the
+    scores on the observable test windows (``accuracy_observable``,
+    ``confusion_observable``; the classifiers are trained on every training window).
+    ``fault_joint`` (n_samples,), when given, adds ``recall_by_joint``: per fault class,
+    the share of its test windows recognised as that class, per faulty joint (NaN where
+    a joint has none).
 
     Returns
     -------
     dict
         ``{observer: {"accuracy": {class: fraction, "average": fraction},
         "confusion": [[count]], "svm_fit_s": s, "svm_fit_cpu_s": s, "svm_predict_s": s,
-        "svm_converged": bool, "kernels": {kernel: {the same six keys}},
+        "svm_converged": bool, ["accuracy_observable", "confusion_observable",]
+        "kernels": {kernel: {the same keys}},
         "baselines": {name: {"accuracy": ..., "confusion": ..., "train_samples": n,
         "fit_s": s, "predict_s": s}}}}``; the top-level SVM keys are the first
         kernel's. CPU times are the process's (every thread), beside wall times.
@@ -159,6 +166,10 @@ def evaluate(features: Mapping[str, np.ndarray], label: np.ndarray, train: np.nd
             per_kernel[k] = {
                 "accuracy": class_accuracy(y_te, pred),
                 "confusion": confusion(y_te, pred).tolist(),
+                **observable_scores(y_te, pred, None if observable is None
+                                    else observable[test]),
+                **({} if fault_joint is None else
+                   {"recall_by_joint": recall_by_joint(y_te, pred, fault_joint[test])}),
                 "svm_fit_s": fit_s, "svm_fit_cpu_s": fit_cpu,
                 "svm_predict_s": time.perf_counter() - t,
                 "svm_converged": not any(issubclass(w.category, ConvergenceWarning)
@@ -181,6 +192,55 @@ def evaluate(features: Mapping[str, np.ndarray], label: np.ndarray, train: np.nd
                                      "test_samples": int(sub_te.size), "fit_s": b_fit,
                                      "predict_s": time.perf_counter() - t}
         out[name] = entry
+    return out
+
+
+def recall_by_joint(y: np.ndarray, pred: np.ndarray, joint: np.ndarray
+                    ) -> dict[str, list[float]]:
+    """Per fault class, the recall of its windows by faulty joint (joints 1..max).
+
+    Parameters
+    ----------
+    y, pred : ndarray of shape (n_samples,)
+        True and predicted classes.
+    joint : ndarray of shape (n_samples,)
+        Faulty joint of each window (0 for normal windows).
+
+    Returns
+    -------
+    dict of str -> list of float
+        ``{class: [recall of joint 1, ..., joint n]}`` for the fault classes; NaN where
+        a joint has no window of the class.
+    """
+    n = int(np.max(joint)) if joint.size else 0
+    out = {}
+    for i, c in enumerate(CLASSES[1:], start=1):
+        out[c] = [float(np.mean(pred[(y == i) & (joint == j)] == i))
+                  if np.any((y == i) & (joint == j)) else float("nan")
+                  for j in range(1, n + 1)]
+    return out
+
+
+def coverage(label: np.ndarray, observable: np.ndarray, idx: np.ndarray | None = None
+             ) -> dict[str, Any]:
+    """The observable share of fault windows: ``coverage`` (every fault class together),
+    ``per_class`` (class -> share) and the same on the samples ``idx`` (the test set) as
+    ``test`` and ``test_per_class``."""
+    def share(sel):
+        fault = sel & (label > 0)
+        out = {"all": float(observable[fault].mean()) if fault.any() else float("nan")}
+        for i, c in enumerate(CLASSES[1:], start=1):
+            m = sel & (label == i)
+            out[c] = float(observable[m].mean()) if m.any() else float("nan")
+        return out
+
+    every = share(np.ones(label.shape, dtype=bool))
+    out = {"coverage": every.pop("all"), "per_class": every}
+    if idx is not None:
+        sel = np.zeros(label.shape, dtype=bool)
+        sel[idx] = True
+        test = share(sel)
+        out.update({"test": test.pop("all"), "test_per_class": test})
     return out
 
 
@@ -226,7 +286,10 @@ def beside_svm(data, train: np.ndarray, test: np.ndarray) -> dict[str, Any]:
     ``time_only_min_leaf``)."""
     out: dict[str, Any] = {}
     if data.classical is not None:
-        out["classical"] = evaluate_classical(data.classical, data.label, train, test)
+        out["classical"] = evaluate_classical(data.classical, data.label, train, test,
+                                              observable=data.observable)
+    if data.observable is not None:
+        out["observable"] = coverage(data.label, data.observable, test)
     out["confound"] = {"time_only_accuracy": time_only_accuracy(
         data.start * data.design.dt, data.label, train, test),
         "time_only_min_leaf": TIME_ONLY_MIN_LEAF}
@@ -330,21 +393,36 @@ def format_table3(metrics: Mapping[str, Any]) -> str:
     kernels = list(metrics.get("kernels") or [metrics["kernel"]])
     several = len(kernels) > 1
     rows = list(CLASSES) + ["average"]
+    # a paper column beside each of the paper's observers; widths fit the names
+    paper = {n: n in PAPER_TABLE3 for n in cols}
+    wp = {n: max(14, len(n) + 7) for n in cols}
+    wo = {n: max(13, len(n) + 6) for n in cols}
     head = (f"{'class':<16}" + (f"{'kernel':<8}" if several else "")
-            + "".join(f"{n + ' paper':>14}{n + ' ours':>13}" for n in cols))
+            + "".join((f"{n + ' paper':>{wp[n]}}" if paper[n] else "")
+                      + f"{n + ' ours':>{wo[n]}}" for n in cols))
     lines = [f"Table 3: SVM ({', '.join(kernels)}) per-class accuracy, % "
              f"(split by {metrics['split']}, {metrics['samples']} samples, "
              f"{metrics['dataset']['test_samples']} test)", head]
-    for r in rows:
-        for k in kernels:
-            cells = []
-            for n in cols:
-                p = PAPER_TABLE3.get(n, {}).get(r)
-                acc = obs[n]["kernels"][k]["accuracy"] if several else obs[n]["accuracy"]
-                cells.append(f"{'-' if p is None else f'{p:.1f}':>14}")
-                cells.append(f"{100 * acc[r]:>13.1f}")
-            lead = f"{r:<16}" + (f"{k:<8}" if several else "")
-            lines.append(lead + "".join(cells))
+    keys = ["accuracy"]
+    cov = metrics.get("observable")
+    if cov and all("accuracy_observable" in obs[n] for n in cols):
+        keys.append("accuracy_observable")
+    for key in keys:
+        if key == "accuracy_observable":
+            lines += ["", f"On observable windows (coverage {100 * cov['coverage']:.1f} % of "
+                      f"fault windows, test {100 * cov['test']:.1f} %; the paper's values "
+                      "repeated)", head]
+        for r in rows:
+            for k in kernels:
+                cells = []
+                for n in cols:
+                    p = PAPER_TABLE3.get(n, {}).get(r)
+                    acc = obs[n]["kernels"][k][key] if several else obs[n][key]
+                    if paper[n]:
+                        cells.append(f"{'-' if p is None else f'{p:.1f}':>{wp[n]}}")
+                    cells.append(f"{100 * acc[r]:>{wo[n]}.1f}")
+                lead = f"{r:<16}" + (f"{k:<8}" if several else "")
+                lines.append(lead + "".join(cells))
     beside = _beside_lines(metrics)
     return "\n".join(lines + ([""] + beside if beside else []))
 
@@ -357,6 +435,10 @@ def _beside_lines(metrics: Mapping[str, Any]) -> list[str]:
         acc = cl["accuracy"]
         out.append("classical (momentum residual + thresholds, no SVM): "
                    + ", ".join(f"{r} {100 * acc[r]:.1f}" for r in list(CLASSES) + ["average"]))
+        if "accuracy_observable" in cl:
+            acc = cl["accuracy_observable"]
+            out.append("classical on observable windows: " + ", ".join(
+                f"{r} {100 * acc[r]:.1f}" for r in list(CLASSES) + ["average"]))
     conf = metrics.get("confound")
     if conf:
         out.append(f"confound: start time alone, average {100 * conf['time_only_accuracy']:.1f}"

@@ -21,6 +21,7 @@ from robofdc.faults import CLASSES, MAX_FAULT_JOINT
 from robofdc.params import (check_bool, check_choice, check_int, check_real, param,
                             set_field)
 from robofdc.scenario import Scenario
+from robofdc.window_features import parse_feature_set
 
 #: Observers compared, in the order of the paper's discussion.
 OBSERVERS: tuple[str, ...] = ("VSO", "HVSO", "NHVSO", "ANHVSO")
@@ -104,6 +105,18 @@ class DiagnosisSettings:
                                     "plus the classical window statistics (persistent "
                                     "momentum residual, position step): columns "
                                     "<OBSERVER>+momentum of Table 3")
+    feature_sets: tuple[str, ...] = param(
+        ("energy",), "-", "feature sets scored per observer, each its own Table 3 column "
+        "<OBSERVER><suffix>: 'energy' (the paper's, Eq. 23) or 'energy+' joined with level "
+        "(squared window mean of each torque residual), contrast (the preceding window's "
+        "energies), rest (share of the window each joint rests, from the measurement), "
+        "momentum (the classical statistics); robofdc.window_features")
+    rest_speed_rad_s: float = param(0.02, "rad/s", "a joint whose measured speed (10 ms "
+                                    "central difference) is below this is judged at rest "
+                                    "(the rest feature block)")
+    oracle: tuple[str, ...] = param((), "-", "observers also built on the plant itself "
+                                    "(nominal = plant, network trained on the same runs): "
+                                    "columns <NAME>@plant, the ceiling of model knowledge")
     save_dataset: bool = param(True, "-", "write dataset.parquet (features, labels, run, time)")
     figures: bool = param(True, "-", "write the figures")
 
@@ -159,6 +172,23 @@ class DiagnosisSettings:
                                                 high=100_000))
         set_field(self, "momentum_features", check_bool("momentum_features",
                                                         self.momentum_features))
+        sets = (self.feature_sets,) if isinstance(self.feature_sets, str) else self.feature_sets
+        if not isinstance(sets, (list, tuple)) or not sets:
+            raise bad("feature_sets", "a non-empty list such as [\"energy\", "
+                      "\"energy+level+rest\"]", self.feature_sets)
+        parsed = [parse_feature_set("feature_sets", f) for f in sets]
+        if len(set(parsed)) != len(parsed):
+            raise bad("feature_sets", "each feature set once", list(sets))
+        set_field(self, "feature_sets", tuple("+".join(b) for b in parsed))
+        set_field(self, "rest_speed_rad_s", check_real("rest_speed_rad_s", self.rest_speed_rad_s,
+                                                       low=0.0, low_open=True, high=1e3))
+        names = (self.oracle,) if isinstance(self.oracle, str) else self.oracle
+        if not isinstance(names, (list, tuple)):
+            raise bad("oracle", f"a list of observer names ({', '.join(OBSERVERS)})", self.oracle)
+        oracle = tuple(check_choice("oracle", o, OBSERVERS) for o in names)
+        if len(set(oracle)) != len(oracle):
+            raise bad("oracle", "each observer once", list(names))
+        set_field(self, "oracle", oracle)
         set_field(self, "save_dataset", check_bool("save_dataset", self.save_dataset))
         set_field(self, "figures", check_bool("figures", self.figures))
 

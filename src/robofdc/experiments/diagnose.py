@@ -93,9 +93,11 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
                                 settings.test_fraction, seed)
     t, fitted = time.perf_counter(), {}
     feats = (with_momentum_features(data.features, data.classical)
-             if settings.momentum_features and data.classical else data.features)
+             if settings.momentum_features and data.classical else dict(data.features))
+    feats.update(data.extra_features or {})
     results = evaluate(feats, data.label, train, test, settings, kernels, seed, progress,
-                       fitted=fitted)
+                       fitted=fitted, observable=data.observable,
+                       fault_joint=data.fault_joint)
     for name, q in (data.quality or {}).get("observers", {}).items():
         results[name]["quality"] = q
     timings = {**data.timings, "classify_s": time.perf_counter() - t}

@@ -179,7 +179,40 @@ def _section_table3(metrics: Mapping[str, Any]) -> str:
                 f"({_e(next(iter(obs[names[0]].get('baselines', {}).values()), {}).get('train_samples', '-'))}"
                 " samples).</p>")
         out += _table(head3, rows3, ["l"])
-    return out + _section_classical(diag, names) + _section_quality(diag, names)
+    return (out + _section_observable(diag, names) + _section_classical(diag, names)
+            + _section_quality(diag, names))
+
+
+def _section_observable(diag: Mapping[str, Any], names: Sequence[str]) -> str:
+    """Table 3 on the observable windows (with the coverage), and the recall of each
+    fault class by faulty joint: what each observer can detect on which joint."""
+    cov, obs = diag.get("observable"), diag["observers"]
+    shown = [n for n in names if "accuracy_observable" in obs[n]]
+    if not cov or not shown:
+        return ""
+    rows = [[_td(_e(n), "l")] + [_td(_pct(obs[n]["accuracy_observable"].get(r)), "ours")
+                                 for r in paper.ROWS] for n in shown]
+    cl = diag.get("classical") or {}
+    if "accuracy_observable" in cl:
+        rows.append([_td("classical rules", "l")] + [
+            _td(_pct(cl["accuracy_observable"].get(r)), "ours") for r in paper.ROWS])
+    per = cov.get("per_class", {})
+    out = ("<h3>Where a fault can be seen: observable windows</h3><p>An actuator(-sensor) "
+           "window is observable when its faulty joint slides (plant truth) for at least "
+           "min_fault_s of its faulty part; a sensor window when it holds the onset; normal "
+           f"windows always. Coverage: <b>{_pct(cov.get('coverage'))} %</b> of the fault "
+           f"windows ({', '.join(f'{_e(c)} {_pct(v)} %' for c, v in per.items())}); "
+           f"test set {_pct(cov.get('test'))} %. First kernel, accuracy in %.</p>")
+    out += _table(["column"] + [_e(r) for r in paper.ROWS], rows, ["l"])
+    byj = [n for n in shown if "recall_by_joint" in obs[n]]
+    if byj:
+        nj = len(obs[byj[0]]["recall_by_joint"]["actuator"])
+        head = ["column", "fault class"] + [f"joint {j}" for j in range(1, nj + 1)]
+        rows = [[_td(_e(n), "l"), _td(_e(c), "l")] + [_td(_pct(v), "ours") for v in vals]
+                for n in byj for c, vals in obs[n]["recall_by_joint"].items()]
+        out += ("<p>Recall of each fault class by faulty joint (all test windows, %): "
+                "which joint's faults each observer sees.</p>" + _table(head, rows, ["l", "l"]))
+    return out
 
 
 def _section_classical(diag: Mapping[str, Any], names: Sequence[str]) -> str:
