@@ -145,3 +145,7 @@ def test_tiny_diagnose_scores_feature_sets_oracle_and_observable_windows(tiny_co
     table = (out / "table3.txt").read_text()
     assert "On observable windows" in table and "ANHVSO@plant ours" in table
     assert "classical on observable windows" in table
+    # the detectability sweep of the trained SVMs (the paper's four observers)
+    sweep = m["detectability"]
+    assert set(sweep["observers"]) == set(base) and "Detectability" in table
+    assert np.asarray(sweep["observers"]["ANHVSO"]["actuator"]).shape == (6, 7)

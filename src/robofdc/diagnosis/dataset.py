@@ -113,6 +113,9 @@ class Dataset(NamedTuple):
         The other columns of Table 3: ``<OBSERVER><suffix>`` for every further
         ``[diagnosis] feature_sets`` entry (:mod:`robofdc.window_features`) and
         ``<OBSERVER>@plant<suffix>`` for the ``oracle`` observers, built on the plant.
+    models : dict
+        ``plant`` (RobotModel) and ``controller`` of the runs (on the nominal model the
+        observers use), for further runs such as :mod:`robofdc.diagnosis.detectability`.
     """
 
     features: dict
@@ -129,6 +132,7 @@ class Dataset(NamedTuple):
     nominal: dict | None = None
     observable: np.ndarray | None = None
     extra_features: dict | None = None
+    models: dict | None = None
 
     @property
     def n_joints(self) -> int:
@@ -339,7 +343,8 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
                        "step_fit_ticks": mom.step_fit_ticks, "torque_tail_ticks": tail,
                        "network": network is not None}} if extras else None,
                    {"observers": quality[0], "design": quality[1]} if extras else None,
-                   nominal_info, observable, extra)
+                   nominal_info, observable, extra,
+                   {"plant": plant, "controller": controller})
 
 
 def example_runs(scenario: Scenario, observers: Mapping[str, Any], res) -> dict:

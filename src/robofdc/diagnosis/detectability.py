@@ -253,7 +253,8 @@ def detectability(scenario: Scenario, settings: DiagnosisSettings,
     count = np.bincount(cell, minlength=n_j * n_s).astype(float)
 
     def share(hit: np.ndarray) -> list:
-        s = np.bincount(cell, weights=hit.astype(float), minlength=n_j * n_s) / count
+        hits = np.bincount(cell, weights=hit.astype(float), minlength=n_j * n_s)
+        s = np.divide(hits, count, out=np.full(count.shape, np.nan), where=count > 0)
         return s.reshape(n_j, n_s).tolist()
 
     return {"sizes_Nm": [float(s) for s in d.sizes_Nm], "joints": [int(j) for j in d.joints],

@@ -189,7 +189,7 @@ def write_figures(path_of, data, results: Mapping[str, Any], test: np.ndarray) -
         plot_residuals(data.examples, name, path_of(f"residuals_{name}.png"), data.design.dt)
     plot_energies({k: v[test] for k, v in data.features.items()}, data.label[test],
                   path_of("energies.png"))
-    plot_confusion(results, path_of("confusion.png"))
+    plot_confusion({k: results[k] for k in data.features}, path_of("confusion.png"))
     if data.quality is not None:
         plot_quality(data.quality["observers"], path_of("quality.png"),
                      data.quality["design"].get("actuator_Nm"))

@@ -117,6 +117,9 @@ class DiagnosisSettings:
     oracle: tuple[str, ...] = param((), "-", "observers also built on the plant itself "
                                     "(nominal = plant, network trained on the same runs): "
                                     "columns <NAME>@plant, the ceiling of model knowledge")
+    detectability_runs: int = param(4, "-", "runs per faulty joint and actuator fault size "
+                                    "(0.05-5 N*m) of the detectability sweep scored by the "
+                                    "trained SVMs (robofdc.diagnosis.detectability); 0: none")
     save_dataset: bool = param(True, "-", "write dataset.parquet (features, labels, run, time)")
     figures: bool = param(True, "-", "write the figures")
 
@@ -189,6 +192,9 @@ class DiagnosisSettings:
         if len(set(oracle)) != len(oracle):
             raise bad("oracle", "each observer once", list(names))
         set_field(self, "oracle", oracle)
+        set_field(self, "detectability_runs", check_int("detectability_runs",
+                                                        self.detectability_runs, low=0,
+                                                        high=10_000))
         set_field(self, "save_dataset", check_bool("save_dataset", self.save_dataset))
         set_field(self, "figures", check_bool("figures", self.figures))
 

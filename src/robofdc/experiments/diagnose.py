@@ -25,6 +25,8 @@ from robofdc.diagnosis import (PAPER_TABLE3, QUICK_SAMPLES, SPLITS, Dataset, Dia
                                dataset_metadata, evaluate, format_table3, generate_dataset,
                                motion_summary, split_indices, split_summary,
                                with_momentum_features, write_figures)
+from robofdc.diagnosis.detectability import (detectability, detectability_figure,
+                                             format_detectability)
 from robofdc.errors import bad
 from robofdc.faults import CLASSES
 from robofdc.features import feature_names
@@ -101,6 +103,14 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
     for name, q in (data.quality or {}).get("observers", {}).items():
         results[name]["quality"] = q
     timings = {**data.timings, "classify_s": time.perf_counter() - t}
+    sweep = None
+    if settings.detectability_runs and data.models:
+        t = time.perf_counter()
+        sweep = detectability(scenario, settings, data.observers,
+                              {k: fitted[k] for k in data.features}, data.models["plant"],
+                              data.models["controller"], seed,
+                              runs_per_cell=settings.detectability_runs)
+        timings["detectability_s"] = time.perf_counter() - t
     toml = config_toml(scenario, settings, gains)
     model_blob = None
     if model_path is not None:
@@ -117,6 +127,7 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
                     "motion": motion_summary(scenario, settings, data.design, seed),
                     "quality_runs": (data.quality or {}).get("design")},
         "observers": results, **beside_svm(data, train, test),
+        **({"detectability": sweep} if sweep is not None else {}),
         "paper_table3_percent": PAPER_TABLE3, "config": as_dict({"diagnosis": settings}),
         "timings_s": timings}
     if out_dir is None:
@@ -149,9 +160,15 @@ def _write_outputs(out: Path, data: Dataset, metrics: dict, settings: DiagnosisS
                                          metrics["seed"]))
         if settings.figures:
             write_figures(lambda name: outs.path(out / name), data, metrics["observers"], test)
+            if "detectability" in metrics:
+                detectability_figure(metrics["detectability"],
+                                     outs.path(out / "detectability.png"))
         timings["write_s"] = time.perf_counter() - t
         timings["total_s"] = time.perf_counter() - t_all
         metrics["provenance"] = provenance()
         outs.path(out / "config.toml").write_text(toml)
-        outs.path(out / "table3.txt").write_text(format_table3(metrics) + "\n")
+        table = format_table3(metrics)
+        if "detectability" in metrics:
+            table += "\n\n" + format_detectability(metrics["detectability"])
+        outs.path(out / "table3.txt").write_text(table + "\n")
         outs.path(out / "metrics.json").write_text(json.dumps(metrics, indent=1))

@@ -29,6 +29,8 @@ FIGURES: tuple[tuple[str, str], ...] = (
     ("fig07_confusion_matrices.png", "Fig. 7: confusion matrices of the SVM per observer"),
     ("extra_observer_quality.png", "Beside Table 3: observer quality per joint (fault-free "
      "residual rms, fault-estimate error, detection delay, sensor-onset peak over the noise)"),
+    ("extra_detectability.png", "Beside Table 3: detectability, the share of actuator-fault "
+     "onset windows the trained SVM calls actuator, per joint and fault size"),
     ("fig08_position_tracking.png", "Fig. 8: position tracking of the FTC controllers"),
     ("fig09_actuator_position_difference.png", "Fig. 9: actuator fault, faulty - normal position"),
     ("fig10_sensor_position_difference.png", "Fig. 10: sensor fault, faulty - normal position"),
