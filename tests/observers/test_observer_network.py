@@ -83,3 +83,32 @@ def test_network_lowers_fault_free_residual_and_keeps_the_fault():
     # the faulty and normal runs share the noise: their difference is the fault response
     # (0.2 N*m, less what the closed loop and the 5 % mass error redistribute)
     assert 0.15 < step < 0.25, step
+
+
+def test_validation_keeps_the_network_only_where_it_predicts_held_out_runs():
+    """``validation``: joints whose held-out target the network predicts no better than
+    zero get tau_nn = 0. On the scaled model (no friction) the network has 25 N*m of
+    Coulomb friction to learn on joint 1 and is kept there; on the plant itself (nothing
+    to learn: the target is derivative noise) the wrist joints' networks are dropped."""
+    from robofdc.observers.network import training_set
+    scaled = ModelMismatch(source="scaled")
+    sc = Scenario(simulation=SimulationSettings(duration_s=2.0, runs=4, seed=21), model=scaled)
+    train = run_scenario(sc)
+    plant, nominal = build_models(sc)
+    kw = dict(hidden=16, seed=0, max_iter=200, stride=8)
+    kept = train_torque_network(nominal, train.y, train.tau_meas, DT, validation=0.25, **kw)
+    on = np.any(kept.w2 != 0.0, axis=1)
+    assert on[0], "joint 1's friction is learned"
+    perfect = train_torque_network(plant, train.y, train.tau_meas, DT, validation=0.25, **kw)
+    off = ~np.any(perfect.w2 != 0.0, axis=1)
+    assert off.any()
+    # a dropped joint's output is exactly zero; the held-out run decides: its target is
+    # predicted better than zero on every kept joint
+    x, t = training_set(plant, train.y[-1:], train.tau_meas[-1:], DT, window_s=0.05,
+                        v_sign=0.01, skip_s=0.3, stride=8)
+    n = 6
+    pred = perfect(x[:, :n], x[:, n:2 * n], x[:, 3 * n:])
+    assert np.all(pred[:, off] == 0.0)
+    assert np.all(np.mean((t - pred) ** 2, 0)[~off] < np.mean(t ** 2, 0)[~off])
+    with pytest.raises(ConfigError, match="validation"):
+        train_torque_network(nominal, train.y, train.tau_meas, DT, validation=1.0, **kw)

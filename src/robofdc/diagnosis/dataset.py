@@ -45,6 +45,9 @@ from robofdc.window_features import (block_names, feature_set_label, parse_featu
 FAULT_KINDS_ORDER = ("none", "actuator", "sensor", "actuator-sensor")
 #: ``sub_seed(seed, NETWORK_SEED_KEY)`` seeds the noise and references of the network's runs.
 NETWORK_SEED_KEY = 4
+#: Share of the network's fault-free runs held out to decide per joint whether the
+#: network is used (:func:`~robofdc.observers.train_torque_network`'s ``validation``).
+NETWORK_VALIDATION = 0.2
 #: ``(nominal, y, tau, dt) -> {name: Observer}``: the observers of a data set, built
 #: from fault-free runs (see :func:`default_observers`).
 ObserverFactory = Callable[[Any, np.ndarray, np.ndarray, float], Mapping[str, Any]]
@@ -71,7 +74,8 @@ def default_observers(nominal, y: np.ndarray, tau: np.ndarray, dt: float, gains=
         :func:`~robofdc.observers.train_torque_network`).
     """
     from robofdc.observers import ObserverGains, observer_bank, train_torque_network
-    net = train_torque_network(nominal, y, tau, dt, max_samples=max_samples)
+    net = train_torque_network(nominal, y, tau, dt, max_samples=max_samples,
+                               validation=NETWORK_VALIDATION)
     return dict(observer_bank(nominal, net, gains if gains is not None else ObserverGains()))
 
 

@@ -278,7 +278,8 @@ def train_torque_network(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, 
                          skip_s: float = 0.3, stride: int = 8, max_samples: int | None = None,
                          max_iter: int = 3000,
                          solver: str = "lbfgs", alpha: float = 1e-3, augment: int = 2,
-                         jitter_q: float = 1e-3, jitter_qd: float = 0.02) -> TorqueNetwork:
+                         jitter_q: float = 1e-3, jitter_qd: float = 0.02,
+                         validation: float = 0.0) -> TorqueNetwork:
     """Train the torque network (Eq. 13-15) by backpropagation on fault-free runs.
 
     Parameters
@@ -329,6 +330,14 @@ def train_torque_network(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, 
         the observer loop needs for stability (without it some seeds diverge).
     jitter_q, jitter_qd : float
         Standard deviations of the input jitter, rad and rad/s.
+    validation : float
+        Share of the runs (the last ones, at least one) held out of the fit to decide,
+        joint by joint, whether the network is used at all: a joint whose held-out
+        target the network predicts no better than zero (mean square) gets
+        ``tau_nn = 0`` (its output weights, bias and ``y_mean`` zero). Over an identified model the target is
+        what identification leaves, mostly the noise of the offline derivatives, and a
+        network fitted to it adds error instead of removing it. 0: every run is fitted
+        and every joint used.
 
     Returns
     -------
@@ -343,6 +352,16 @@ def train_torque_network(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, 
                   (y.shape, tau.shape))
     if not (np.all(np.isfinite(y)) and np.all(np.isfinite(tau))):
         raise bad("y, tau", "finite values", "NaN or inf")
+    validation = float(validation)
+    if not 0.0 <= validation < 1.0:
+        raise bad("validation", "a share in [0, 1)", validation)
+    held = None
+    if validation > 0.0:
+        if y.shape[0] < 2:
+            raise bad("y", "at least two runs (one is held out for validation)", y.shape)
+        k = max(1, int(round(validation * y.shape[0])))
+        held = (y[-k:], tau[-k:])
+        y, tau = y[:-k], tau[:-k]
     if max_samples is not None:
         edge = max(int(round(skip_s / dt)), int(round(window_s / dt)))
         kept = y.shape[0] * max(1, y.shape[1] - edge - int(round(window_s / dt)) // 2 - 1)
@@ -381,5 +400,16 @@ def train_torque_network(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, 
     c1, c2 = mlp.intercepts_
     # tanh(a) = g(2 a): the bipolar sigmoid of Eq. 13 on doubled pre-activations
     qvt = np.concatenate([x[:, :2 * n], x[:, 3 * n:]], axis=1)  # (q, qd, tau) for clipping
-    return TorqueNetwork(x_mean, x_scale, 2.0 * a1.T, 2.0 * c1, a2.T, c2, y_mean, y_scale,
+    net = TorqueNetwork(x_mean, x_scale, 2.0 * a1.T, 2.0 * c1, a2.T, c2, y_mean, y_scale,
+                        np.array([v_sign]), qvt.min(axis=0), qvt.max(axis=0))
+    if held is None:
+        return net
+    xv, tv = training_set(nominal, held[0], held[1], dt, window_s=window_s, v_sign=v_sign,
+                          skip_s=skip_s, stride=stride)
+    pred = net(xv[:, :n], xv[:, n:2 * n], xv[:, 3 * n:])
+    useless = np.mean((tv - pred) ** 2, axis=0) >= np.mean(tv ** 2, axis=0)
+    return TorqueNetwork(x_mean, x_scale, 2.0 * a1.T, 2.0 * c1,
+                         np.where(useless[:, None], 0.0, a2.T), np.where(useless, 0.0, c2),
+                         np.where(useless, 0.0, y_mean), y_scale,
                          np.array([v_sign]), qvt.min(axis=0), qvt.max(axis=0))
+
