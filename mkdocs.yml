@@ -66,6 +66,7 @@ nav:
       - robofdc.observers: api/observers.md
       - robofdc.sim: api/sim.md
       - robofdc.diagnosis: api/diagnosis.md
+      - robofdc.diagnosis.detectability: api/detectability.md
       - robofdc.control: api/control.md
       - robofdc.robots: api/robots.md
       - robofdc.friction: api/friction.md
@@ -75,6 +76,7 @@ nav:
       - robofdc.faults: api/faults.md
       - robofdc.trajectory: api/trajectory.md
       - robofdc.features: api/features.md
+      - robofdc.window_features: api/window_features.md
       - robofdc.classify: api/classify.md
       - robofdc.detection: api/detection.md
       - robofdc.logs: api/logs.md
