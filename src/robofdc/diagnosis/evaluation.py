@@ -20,6 +20,7 @@ from sklearn.exceptions import ConvergenceWarning
 
 from robofdc.classify import class_accuracy, confusion, make_baseline, make_svm
 from robofdc.diagnosis.classical import evaluate_classical, observable_scores
+from robofdc.diagnosis.detectability import format_detectability
 from robofdc.diagnosis.settings import OBSERVERS, SPLITS, DiagnosisSettings, check_kernels
 from robofdc.errors import bad
 from robofdc.faults import CLASSES
@@ -393,8 +394,8 @@ def format_table3(metrics: Mapping[str, Any]) -> str:
     kernels = list(metrics.get("kernels") or [metrics["kernel"]])
     several = len(kernels) > 1
     rows = list(CLASSES) + ["average"]
-    # a paper column beside each of the paper's observers; widths fit the names
-    paper = {n: n in PAPER_TABLE3 for n in cols}
+    # a paper column beside each column ("-" where the paper has none); widths fit names
+    paper = {n: True for n in cols}
     wp = {n: max(14, len(n) + 7) for n in cols}
     wo = {n: max(13, len(n) + 6) for n in cols}
     head = (f"{'class':<16}" + (f"{'kernel':<8}" if several else "")
@@ -424,6 +425,8 @@ def format_table3(metrics: Mapping[str, Any]) -> str:
                 lead = f"{r:<16}" + (f"{k:<8}" if several else "")
                 lines.append(lead + "".join(cells))
     beside = _beside_lines(metrics)
+    if metrics.get("detectability"):
+        beside += ["", format_detectability(metrics["detectability"])]
     return "\n".join(lines + ([""] + beside if beside else []))
 
 

@@ -25,8 +25,7 @@ from robofdc.diagnosis import (PAPER_TABLE3, QUICK_SAMPLES, SPLITS, Dataset, Dia
                                dataset_metadata, evaluate, format_table3, generate_dataset,
                                motion_summary, split_indices, split_summary,
                                with_momentum_features, write_figures)
-from robofdc.diagnosis.detectability import (detectability, detectability_figure,
-                                             format_detectability)
+from robofdc.diagnosis.detectability import detectability, detectability_figure
 from robofdc.errors import bad
 from robofdc.faults import CLASSES
 from robofdc.features import feature_names
@@ -167,8 +166,5 @@ def _write_outputs(out: Path, data: Dataset, metrics: dict, settings: DiagnosisS
         timings["total_s"] = time.perf_counter() - t_all
         metrics["provenance"] = provenance()
         outs.path(out / "config.toml").write_text(toml)
-        table = format_table3(metrics)
-        if "detectability" in metrics:
-            table += "\n\n" + format_detectability(metrics["detectability"])
-        outs.path(out / "table3.txt").write_text(table + "\n")
+        outs.path(out / "table3.txt").write_text(format_table3(metrics) + "\n")
         outs.path(out / "metrics.json").write_text(json.dumps(metrics, indent=1))
