@@ -123,10 +123,12 @@ def test_compensation_adds_the_observer_network(models):
     net = TorqueNetwork(*z.arrays()[:6], np.full(6, 2.0), *z.arrays()[7:])  # tau_nn = 2 N*m
     og = ObserverFeedbackGains(compensate_fault=True, fault_highpass_hz=0.0)
     plain, with_net = MFBVSC(nom, observer=og), MFBVSC(nom, observer=og, network=net)
-    est = _est(1, fault=1.0, model_torque=2.0)
+    # the observer's step used 0.7 N*m (its estimates, not this q): a controller that
+    # re-evaluated the network here would add its 2 N*m instead
+    est = _est(1, fault=1.0, model_torque=0.7)
     _, t0 = plain.step(plain.init(q, _ref(q[0]), DT), q, _ref(q[0]), est, DT)
     _, t1 = with_net.step(with_net.init(q, _ref(q[0]), DT), q, _ref(q[0]), est, DT)
-    np.testing.assert_allclose(t0 - t1, 2.0 * lowpass_alpha(50.0, DT), atol=1e-12)
+    np.testing.assert_allclose(t0 - t1, 0.7 * lowpass_alpha(50.0, DT), atol=1e-12)
     with pytest.raises(ConfigError, match="real-time"):
         RealTimeLoop(with_net, None, DT, q[0], np.zeros(6))
 
