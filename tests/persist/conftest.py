@@ -19,6 +19,7 @@ motion = "fixed"
 baselines = []
 save_dataset = false
 figures = false
+detectability_runs = 0
 """
 
 

@@ -25,7 +25,9 @@ def env(tmp_path_factory, tiny_toml):
     """A tiny saved model and a two-run simulated recording (actuator fault, joint 2)."""
     d = tmp_path_factory.mktemp("logs")
     cfg = d / "tiny.toml"
-    cfg.write_text(tiny_toml)
+    # trained on the recording's fault size (5 N*m), so that what the windows say after
+    # the onset is the diagnosis, not the SVM's extrapolation far outside its data
+    cfg.write_text(tiny_toml + "[fault]\nactuator_Nm = 5.0\n")
     model = d / "tiny.rfdc"
     assert main(["diagnose", "--config", str(cfg), "--samples", "2000", "--seed", "1",
                  "--out", str(d / "train"), "--save-model", str(model)]) == 0
@@ -89,29 +91,32 @@ def test_simulate_output_is_classified_window_by_window(env, capsys):
     assert "joint_rule" in meta["robofdc.predictions"]
     csv = (out / "predictions.csv").read_text().splitlines()
     assert len(csv) == 1 + p["run"].size and csv[0].startswith('"run","observer"')
-    # What the windows say, per run. Measured (seed 3, the tiny model of seed 1, whose
-    # SVM saw 0.2 N*m faults only: this 5 N*m one is 25 times outside its training
-    # range): after the onset joint 2 is named in 65-81 % of the windows, as an
-    # actuator fault in 36-60 %, normal in up to 35 % (those in the 100 ms after the
-    # onset, while the residual rises: the linear boundary extrapolated that far is
-    # arbitrary); before it 2 % or fewer windows name joint 2 as an actuator fault,
-    # 64-85 % are normal, and all of those ending by 0.2 s are normal.
-    # Thresholds keep a margin for platform rounding.
+    # What the windows say, per run. The model is trained on onset windows of 5 N*m
+    # actuator faults (the env fixture), the recording's size. Measured (seed 3, the
+    # model of seed 1): in the windows from 10 ms before to 100 ms after the onset (the
+    # kind the model was trained on) joint 2 is named in 84-91 %, as an actuator fault
+    # in 73-82 %, normal in 0-9 %; before the onset no window names joint 2 as an
+    # actuator fault and 89-96 % are normal, all of those ending by 0.2 s. Windows long
+    # after the onset are not what onset labels train (docs/diagnosis.md, "Data-set
+    # design"): only counted. Thresholds keep a margin for platform rounding.
     cls = np.asarray(p["class"])
     joint = np.asarray(p["joint"])
     act2 = (cls == "actuator") & (joint == 2)
+    ts = np.asarray(p["t_start_s"])
     for r in (0, 1):
         run = np.asarray(p["run"]) == r
-        after = run & (np.asarray(p["t_start_s"]) >= ONSET_S - 1e-9)
+        after = run & (ts >= ONSET_S - 1e-9)
         before = run & (np.asarray(p["t_end_s"]) <= ONSET_S + 1e-9)
         early = run & (np.asarray(p["t_end_s"]) <= 0.2 + 1e-9)
+        onset = run & (ts >= ONSET_S - 0.01 - 1e-9) & (ts < ONSET_S + 0.1 - 1e-9)
         assert after.sum() == 141 and before.sum() == 91 and early.sum() == 41
-        assert (joint[after] == 2).mean() > 0.55, (r, (joint[after] == 2).mean())
-        assert act2[after].mean() > 0.3, (r, act2[after].mean())
+        assert onset.sum() == 55
+        assert (joint[onset] == 2).mean() > 0.7, (r, (joint[onset] == 2).mean())
+        assert act2[onset].mean() > 0.6, (r, act2[onset].mean())
+        assert (cls[onset] == "normal").mean() < 0.2, (r, (cls[onset] == "normal").mean())
         assert act2[before].mean() < 0.05, (r, act2[before].mean())
-        assert (cls[before] == "normal").mean() > 0.5, (r, (cls[before] == "normal").mean())
+        assert (cls[before] == "normal").mean() > 0.75, (r, (cls[before] == "normal").mean())
         assert (cls[early] == "normal").mean() > 0.9, (r, (cls[early] == "normal").mean())
-        assert (cls[after] == "normal").mean() < 0.45, (r, (cls[after] == "normal").mean())
 
 
 def test_plain_schema_csv_gives_the_same_predictions(env):

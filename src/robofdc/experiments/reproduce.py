@@ -120,11 +120,11 @@ def _scales() -> dict[str, ScalePlan]:
     from robofdc.diagnosis import PAPER_SAMPLES
     return {
         # `make run`: 10,000 samples from 364 runs (25 fault windows per fault run: ~23
-        # test runs per class), normal windows at the fault windows' times, the network
-        # on 64 runs thinned to 2,500 samples, CART only; `--scale paper` runs them all
+        # test runs per class), normal windows at the fault windows' times, the network on
+        # 64 runs of 2,500 samples, CART, the ANHVSO oracle; `--scale paper` runs them all
         "quick": ScalePlan("quick", 10_000, overrides={"diagnosis": {
             "nn_train_runs": 64, "nn_train_samples": 2500, "baselines": ["cart"],
-            "fault_windows_per_run": 25, "normal_windows": "time-matched"}}),
+            "fault_windows_per_run": 25, "normal_windows": "time-matched", "oracle": ["ANHVSO"]}}),
         # the paper's data-set size (1.5 M train / 0.5 M test)
         "paper": ScalePlan("paper", PAPER_SAMPLES),
         # a few seconds of work, for tests and smoke checks only (not a result)
