@@ -80,6 +80,7 @@ nav:
       - robofdc.classify: api/classify.md
       - robofdc.detection: api/detection.md
       - robofdc.logs: api/logs.md
+      - robofdc.bags: api/bags.md
       - robofdc.persist: api/persist.md
       - robofdc.campaign: api/campaign.md
       - robofdc.scenario: api/scenario.md
