@@ -15,6 +15,11 @@ column                    unit   meaning
                                  each run is validated and classified on its own
 ========================= ====== ==================================================
 
+A ROS bag (a ROS 1 ``.bag`` file, or a ROS 2 bag directory holding ``metadata.yaml``)
+is read by :mod:`robofdc.bags`: ``sensor_msgs/msg/JointState`` position and effort,
+joints matched by name to the model's robot, linearly resampled to the model's rate
+from the first stamp; it gives the plain schema (``t``, ``q1..qn``, ``tau1..n``).
+
 Files written by ``robofdc simulate`` are accepted as they are: there ``q*`` is the
 *true* position and ``y*`` the measured one, ``tau*`` the commanded and
 ``tau_meas*`` the measured torque. So positions are read from ``y1..yn`` when all of
@@ -75,12 +80,69 @@ class RecordedRun(NamedTuple):
     torque: np.ndarray
 
 
-def read_columns(path: str | Path) -> dict[str, np.ndarray]:
-    """Columns of a Parquet or CSV file; unreadable files raise ConfigError."""
-    import pyarrow as pa
+def read_columns(path: str | Path, model=None, *, topic: str | None = None,
+                 joint_names: str | None = None) -> dict[str, np.ndarray]:
+    """Columns of a Parquet or CSV file, or of a ROS bag; unreadable files raise
+    ConfigError.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``.parquet``, ``.csv``, a ROS 1 ``.bag`` file or a ROS 2 bag directory (with
+        ``metadata.yaml``).
+    model : robofdc.persist.DiagnosisModel, optional
+        Needed for a bag only: its robot's joint names, its rate (the resampling grid)
+        and its window (the longest gap allowed between messages).
+    topic, joint_names : str, optional
+        Bag only (CLI ``--topic``, ``--joint-names``): see :func:`robofdc.bags.read_bag`.
+
+    Returns
+    -------
+    dict of str -> ndarray of shape (n_rows,)
+        The file's columns; for a bag ``t`` (s), ``q1..qn`` (rad), ``tau1..n`` (N*m).
+    """
+    from robofdc.bags import is_bag
     p = Path(path)
+    if is_bag(p):
+        return read_bag_log(p, model, topic=topic, joint_names=joint_names).columns
+    return _read_table_columns(p, topic, joint_names)
+
+
+def read_bag_log(path: str | Path, model, *, topic: str | None = None,
+                 joint_names: str | None = None):
+    """A ROS bag read against a model (:func:`robofdc.bags.read_bag`).
+
+    Parameters
+    ----------
+    path : str or Path
+        A ``.bag`` file or a ROS 2 bag directory.
+    model : robofdc.persist.DiagnosisModel
+        Gives the robot's joint names (``joint_names``), the grid (``dt``, s) and the
+        longest gap allowed between messages (one window, ``window * dt`` s).
+    topic, joint_names : str, optional
+        CLI ``--topic`` and ``--joint-names``.
+
+    Returns
+    -------
+    robofdc.bags.BagLog
+    """
+    from robofdc.bags import read_bag
+    if model is None:
+        raise bad("--input", "a model to read a ROS bag with (--load-model)", str(path))
+    return read_bag(path, robot_joints=model.joint_names, dt=model.dt,
+                    max_gap_s=model.window * model.dt, topic=topic, joint_names=joint_names)
+
+
+def _read_table_columns(p: Path, topic: str | None, joint_names: str | None
+                        ) -> dict[str, np.ndarray]:
+    import pyarrow as pa
+    for flag, value in (("--topic", topic), ("--joint-names", joint_names)):
+        if value is not None:
+            raise bad(flag, "a ROS bag --input (a .bag file or a directory holding "
+                      "metadata.yaml)", f"{value} with {p}")
     if p.suffix.lower() not in LOG_SUFFIXES:
-        raise bad("--input", f"a file ending in {' or '.join(LOG_SUFFIXES)}", str(p))
+        raise bad("--input", f"a file ending in {' or '.join(LOG_SUFFIXES)}, a ROS 1 .bag "
+                  "file or a ROS 2 bag directory (with metadata.yaml)", str(p))
     if not p.is_file():
         raise bad("--input", "an existing log file", str(p))
     try:
@@ -288,8 +350,13 @@ def write_predictions(out_dir: str | Path, cols: Mapping[str, np.ndarray],
 
 
 def diagnose_log(model_path: str | Path, log_path: str | Path, out_dir: str | Path,
-                 observers: Sequence[str] | None = None) -> dict[str, Any]:
+                 observers: Sequence[str] | None = None, *, topic: str | None = None,
+                 joint_names: str | None = None) -> dict[str, Any]:
     """Load a model, validate a log, classify it, write the predictions (all or nothing).
+
+    ``log_path`` is a Parquet or CSV log or a ROS bag (``topic`` and ``joint_names``:
+    bag only, :func:`robofdc.bags.read_bag`); a bag's topic, stamps, first stamp and
+    joint map are recorded in the metadata (``robofdc.input_bag``).
 
     Returns
     -------
@@ -305,7 +372,13 @@ def diagnose_log(model_path: str | Path, log_path: str | Path, out_dir: str | Pa
     model = load_model(model_path)
     if observers is not None and list(observers) == ["all"]:
         observers = list(model.classifiers)
-    cols = read_columns(log_path)
+    from robofdc.bags import is_bag
+    bag = None
+    if is_bag(log_path):
+        bag = read_bag_log(log_path, model, topic=topic, joint_names=joint_names)
+        cols = bag.columns
+    else:
+        cols = read_columns(log_path, topic=topic, joint_names=joint_names)
     runs = validate_log(cols, n_joints=model.n_joints, dt=model.dt,
                         min_steps=model.warmup + model.window, where=str(log_path))
     pred = classify_runs(model, runs, observers)
@@ -321,10 +394,12 @@ def diagnose_log(model_path: str | Path, log_path: str | Path, out_dir: str | Pa
                 "joint_rule": "argmax_j max(E_pos_j/ref_pos_j, E_tau_j/ref_tau_j); 0 if normal",
                 "units": {"t_start_s": "s", "t_end_s": "s", "E_pos": "rad^2",
                           "E_tau": "(N*m)^2"}})}
+    if bag is not None:
+        meta["robofdc.input_bag"] = bag.describe()
     files = write_predictions(out, pred, meta)
     return {"runs": len(runs), "windows": int(pred["run"].size), "observers": names,
             "counts": counts, "files": [str(f) for f in files]}
 
 
 __all__ = ["DT_RTOL", "LOG_SUFFIXES", "RecordedRun", "classify_runs", "diagnose_log",
-           "read_columns", "validate_log", "write_predictions"]
+           "read_bag_log", "read_columns", "validate_log", "write_predictions"]

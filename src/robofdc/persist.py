@@ -115,6 +115,12 @@ class DiagnosisModel:
         return int(self.manifest["n_joints"])
 
     @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Joint names of that robot, in order (``RobotModel.joint_names`` of the
+        observers' nominal model; ``joint1..joint6`` for the PUMA 560)."""
+        return tuple(next(iter(self.observers.values())).nominal.joint_names)
+
+    @property
     def window(self) -> int:
         """Window length, ticks."""
         return int(self.manifest["window_ticks"])

@@ -16,6 +16,8 @@ robofdc diagnose --samples 40000 --out out/diag
 robofdc diagnose --kernel linear,rbf --out out/diag --save-model out/model.rfdc
 # classify a recorded log (Parquet or CSV) with a saved model, every observer
 robofdc diagnose --load-model out/model.rfdc --input log.csv --out out/pred --observer all
+# a ROS 2 bag directory (or a ROS 1 .bag): JointState resampled to the model's rate
+robofdc diagnose --load-model out/model.rfdc --input run_bag --topic /joint_states --out out/pred
 """
 
 
@@ -49,7 +51,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="classify --input with a saved model instead of training one")
     p.add_argument("--input", type=Path, metavar="LOG",
                    help="recorded log (.parquet or .csv: t, q1..qn or y1..yn, tau1..taun or "
-                   "tau_meas1..n) to classify window by window (needs --load-model)")
+                   "tau_meas1..n; or a ROS 1 .bag file or ROS 2 bag directory of "
+                   "sensor_msgs/JointState) to classify window by window (needs --load-model)")
+    p.add_argument("--topic", default=None, metavar="TOPIC",
+                   help="with a bag --input: the JointState topic (default: the first by "
+                   "name)")
+    p.add_argument("--joint-names", default=None, metavar="BAG=ROBOT,...",
+                   help="with a bag --input: the bag's joint names of the robot's joints, "
+                   "e.g. shoulder=joint1,elbow=joint2,... (ROBOT: a joint name of the "
+                   "model's robot or its number 1..n; default: the robot's own names)")
     p.add_argument("--observer", default=None,
                    help="with --load-model: observer whose SVM predicts (default ANHVSO) "
                    "or all")
@@ -66,8 +76,10 @@ def run(args: argparse.Namespace) -> int:
 
     if args.load_model is not None or args.input is not None:
         return _run_load_model(args)
-    if args.observer is not None:
-        raise bad("--observer", "only with --load-model", args.observer)
+    for flag, value in (("--observer", args.observer), ("--topic", args.topic),
+                        ("--joint-names", args.joint_names)):
+        if value is not None:
+            raise bad(flag, "only with --load-model", value)
     if args.save_model is not None and args.save_model.is_dir():
         raise bad("--save-model", "a file path, not a directory", str(args.save_model))
     # Validate everything before the (long) computation.
@@ -117,7 +129,8 @@ def _run_load_model(args: argparse.Namespace) -> int:
             raise bad(flag, "no value with --load-model (the model holds its configuration)",
                       str(value))
     observers = None if args.observer is None else [args.observer]
-    summary = diagnose_log(args.load_model, args.input, args.out, observers)
+    summary = diagnose_log(args.load_model, args.input, args.out, observers,
+                           topic=args.topic, joint_names=args.joint_names)
     for name, counts in summary["counts"].items():
         cells = ", ".join(f"{c} {k}" for c, k in counts.items())
         print(f"{name}: {cells} windows")
