@@ -282,6 +282,45 @@ def test_batch_rows_equal_single_runs(models, name):
             np.testing.assert_array_equal(tb[i], ti[0])  # same kernel per row: bit-identical
 
 
+@pytest.mark.parametrize("name", ["CTC", *CONTROLLERS])
+def test_parallel_batch_kernels_equal_the_serial_ones(models, monkeypatch, name):
+    """Small batches run the serial kernel, large ones (``use_parallel``) the threaded
+    one: the same rows, bit for bit. A per-run reference (read-only rows, as a
+    broadcast view gives them) and a shared one run the one compiled kernel."""
+    import robofdc.control.bvsc as bvsc
+    import robofdc.control.ctc as ctc
+    import robofdc.control.vsc as vsc
+    import robofdc.sim.plant as plant_module
+    from robofdc.control import ComputedTorquePID
+    _, nom = models
+    ctl = ComputedTorquePID(nom, 30.0, 50.0) if name == "CTC" else make_controller(name, nom)
+    serial_kernel = {"CTC": ctc._ctc_serial, "VSC": vsc.vsc_serial}.get(name, bvsc.bvsc_serial)
+    rng = np.random.default_rng(4)
+    q_ref = np.array([0.1, 0.7, -3.0, 0.2, 0.5, 0.1])
+    ys = q_ref + 1e-3 * rng.standard_normal((4, 15, 6))
+    est = ObserverOutput(*(0.1 * rng.standard_normal((6, 4, 15, 6))))
+    rows = np.broadcast_to(q_ref, (4, 6)).copy()
+    rows.flags.writeable = False
+    per_run = Reference(rows, np.zeros((4, 6)), np.zeros((4, 6)))
+
+    def run(ref):
+        st, taus = ctl.init(ys[:, 0], ref, DT), []
+        for k in range(15):
+            ek = ObserverOutput(*(np.ascontiguousarray(a[:, k]) for a in est))
+            st, tau = ctl.step(st, np.ascontiguousarray(ys[:, k]), ref, ek, DT)
+            taus.append(tau)
+        return np.array(taus)
+
+    serial = run(_ref(q_ref))
+    compiled = len(serial_kernel.signatures)
+    np.testing.assert_array_equal(run(per_run), serial)
+    assert len(serial_kernel.signatures) == compiled  # not compiled again for read-only rows
+    if plant_module.nb.get_num_threads() > 1:
+        monkeypatch.setattr(plant_module, "PARALLEL_MIN_RUNS", 2)
+        assert plant_module.use_parallel(4)
+        np.testing.assert_array_equal(run(_ref(q_ref)), serial)
+
+
 def test_realtime_loop_equals_simulator(models):
     from robofdc.observers import observer_bank
     plant, nom = models

@@ -46,6 +46,7 @@ from robofdc.fuzzy import evaluate_scalar, table2_pd
 from robofdc.observers.base import _advance as _observer_advance
 from robofdc.robots import RobotModel
 from robofdc.sim.interfaces import ObserverOutput
+from robofdc.sim.plant import use_parallel
 from robofdc.trajectory import Reference
 
 # indices into the gain vector ``g`` of the kernels
@@ -211,6 +212,18 @@ def bvsc_batch(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr,
                o_y_prev, o_vm, o_v, o_s1, o_a, o_upi, o_thf, o_ths, o_off, o_hold, tau):
     """:func:`bvsc_core` for each row of (n_runs, n) arrays."""
     for r in nb.prange(y.shape[0]):
+        bvsc_core(p, fz_pd, fz_ad, y[r], x2[r], theta[r], qr[r], qdr[r], qddr[r],
+                  y_prev[r], v_meas[r], v_hat[r], s1[r], a[r], u_pi[r], theta_f[r], theta_s[r],
+                  offset[r], hold[r], g, flags, o_y_prev[r], o_vm[r], o_v[r], o_s1[r], o_a[r],
+                  o_upi[r], o_thf[r], o_ths[r], o_off[r], o_hold[r], tau[r])
+
+
+@nb.njit(cache=True, nogil=True)
+def bvsc_serial(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr,
+                y_prev, v_meas, v_hat, s1, a, u_pi, theta_f, theta_s, offset, hold, g, flags,
+                o_y_prev, o_vm, o_v, o_s1, o_a, o_upi, o_thf, o_ths, o_off, o_hold, tau):
+    """:func:`bvsc_batch` in one thread, for small batches (``use_parallel``)."""
+    for r in range(y.shape[0]):
         bvsc_core(p, fz_pd, fz_ad, y[r], x2[r], theta[r], qr[r], qdr[r], qddr[r],
                   y_prev[r], v_meas[r], v_hat[r], s1[r], a[r], u_pi[r], theta_f[r], theta_s[r],
                   offset[r], hold[r], g, flags, o_y_prev[r], o_vm[r], o_v[r], o_s1[r], o_a[r],
@@ -383,11 +396,13 @@ class BVSC:
                                          if self.flags()[F_COMP] else est.fault, dtype=float)
         else:
             x2 = theta = y
-        qr, qdr, qddr = (np.ascontiguousarray(np.broadcast_to(x, shape), dtype=float)
+        # copies: writable, so shared and per-run references share one compiled kernel
+        qr, qdr, qddr = (np.array(np.broadcast_to(x, shape), dtype=float, order="C")
                          for x in ref)
         out = [np.empty(shape) for _ in range(len(BVSCState._fields) + 1)]
-        bvsc_batch(self.model.params, self._fz[0], self._fz[1], y, x2, theta, qr, qdr, qddr,
-                   *state, self.gain_vector(dt), self.flags(), *out)
+        kernel = bvsc_batch if use_parallel(shape[0]) else bvsc_serial
+        kernel(self.model.params, self._fz[0], self._fz[1], y, x2, theta, qr, qdr, qddr,
+               *state, self.gain_vector(dt), self.flags(), *out)
         return BVSCState(*out[:-1]), out[-1]
 
 

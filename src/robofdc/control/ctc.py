@@ -138,7 +138,9 @@ class ComputedTorquePID:
         e = np.empty(shape)
         tau = np.empty(shape)
         a = np.empty(shape)
-        qr, qdr, qddr = (np.ascontiguousarray(np.broadcast_to(x, shape)) for x in ref)
+        # copies: writable, so shared and per-run references share one compiled kernel
+        qr, qdr, qddr = (np.array(np.broadcast_to(x, shape), dtype=float, order="C")
+                         for x in ref)
         kernel = _ctc_parallel if use_parallel(shape[0]) else _ctc_serial
         kernel(self.model.params, y, state.y_prev, state.v_hat, state.e_int, qr, qdr, qddr,
                3.0 * w * w, 3.0 * w, w ** 3, dt / (tf + dt), dt, v, e, tau, a)

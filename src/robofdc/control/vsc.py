@@ -32,6 +32,7 @@ from robofdc.control.gains import VSCGains
 from robofdc.errors import bad
 from robofdc.robots import RobotModel
 from robofdc.sim.interfaces import ObserverOutput
+from robofdc.sim.plant import use_parallel
 from robofdc.trajectory import Reference
 
 
@@ -76,6 +77,16 @@ def vsc_batch(p, y, theta, use_theta, qr, qdr, qddr, y_prev, v_hat, theta_f,
               kp, kd, mu1, mu2, alpha_v, alpha_th, dt, o_y_prev, o_v, o_thf, tau):
     """:func:`vsc_core` for each row of (n_runs, n) arrays."""
     for r in nb.prange(y.shape[0]):
+        vsc_core(p, y[r], theta[r], use_theta, qr[r], qdr[r], qddr[r], y_prev[r], v_hat[r],
+                 theta_f[r], kp, kd, mu1, mu2, alpha_v, alpha_th, dt, o_y_prev[r], o_v[r],
+                 o_thf[r], tau[r])
+
+
+@nb.njit(cache=True, nogil=True)
+def vsc_serial(p, y, theta, use_theta, qr, qdr, qddr, y_prev, v_hat, theta_f,
+               kp, kd, mu1, mu2, alpha_v, alpha_th, dt, o_y_prev, o_v, o_thf, tau):
+    """:func:`vsc_batch` in one thread, for small batches (``use_parallel``)."""
+    for r in range(y.shape[0]):
         vsc_core(p, y[r], theta[r], use_theta, qr[r], qdr[r], qddr[r], y_prev[r], v_hat[r],
                  theta_f[r], kp, kd, mu1, mu2, alpha_v, alpha_th, dt, o_y_prev[r], o_v[r],
                  o_thf[r], tau[r])
@@ -128,12 +139,14 @@ class VSC:
         use = bool(self.compensate_fault and est is not None)
         theta = np.ascontiguousarray(lumped_disturbance(est, self.network), dtype=float) \
             if use else y
-        qr, qdr, qddr = (np.ascontiguousarray(np.broadcast_to(x, shape), dtype=float)
+        # copies: writable, so shared and per-run references share one compiled kernel
+        qr, qdr, qddr = (np.array(np.broadcast_to(x, shape), dtype=float, order="C")
                          for x in ref)
         g = self.gains
         w = g.bandwidth_rad_s
         out = [np.empty(shape) for _ in range(4)]
-        vsc_batch(self.model.params, y, theta, use, qr, qdr, qddr, *state, w * w, 2.0 * w,
-                  g.mu1_rad_s2, g.mu2_rad_s2, lowpass_alpha(g.velocity_cutoff_hz, dt),
-                  lowpass_alpha(self.fault_cutoff_hz, dt), dt, *out)
+        kernel = vsc_batch if use_parallel(shape[0]) else vsc_serial
+        kernel(self.model.params, y, theta, use, qr, qdr, qddr, *state, w * w, 2.0 * w,
+               g.mu1_rad_s2, g.mu2_rad_s2, lowpass_alpha(g.velocity_cutoff_hz, dt),
+               lowpass_alpha(self.fault_cutoff_hz, dt), dt, *out)
         return VSCState(*out[:3]), out[3]
