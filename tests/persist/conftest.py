@@ -1,5 +1,8 @@
 """Shared fixtures of the model-file and log tests."""
 
+import contextlib
+import io
+
 import pytest
 
 TINY = """
@@ -29,3 +32,22 @@ def tiny_toml() -> str:
     recordings classified with it follow too (``motion = "fixed"``: a network trained
     on 2 runs does not carry over to other members of the reference family)."""
     return TINY
+
+
+@pytest.fixture(scope="session")
+def cli_model(tmp_path_factory, tiny_toml):
+    """``robofdc diagnose --save-model`` of :func:`tiny_toml` (2000 samples, seed 1), run
+    once for the model-file tests (the file against the library's model) and the log
+    tests (the model the recordings are classified with): ``dir`` (holding only the
+    configuration, ``out`` and ``cli.rfdc``), ``cfg``, ``model``, the exit status
+    ``rc`` and what the command printed, ``stdout``."""
+    d = tmp_path_factory.mktemp("cli_model")
+    cfg = d / "tiny.toml"
+    cfg.write_text(tiny_toml)
+    model = d / "cli.rfdc"
+    printed = io.StringIO()
+    from robofdc.cli import main
+    with contextlib.redirect_stdout(printed):
+        rc = main(["diagnose", "--config", str(cfg), "--samples", "2000", "--seed", "1",
+                   "--out", str(d / "out"), "--save-model", str(model)])
+    return {"dir": d, "cfg": cfg, "model": model, "rc": rc, "stdout": printed.getvalue()}

@@ -21,14 +21,12 @@ MIN_STEPS = WARM + WINDOW
 
 
 @pytest.fixture(scope="module")
-def env(tmp_path_factory, tiny_toml):
-    """A tiny saved model and a two-run simulated recording (actuator fault, joint 2)."""
+def env(tmp_path_factory, cli_model):
+    """A tiny saved model (``cli_model`` of conftest.py: ``robofdc diagnose --save-model``
+    of ``tiny_toml``, seed 1) and a two-run simulated recording (actuator fault, joint 2)."""
     d = tmp_path_factory.mktemp("logs")
-    cfg = d / "tiny.toml"
-    cfg.write_text(tiny_toml)
-    model = d / "tiny.rfdc"
-    assert main(["diagnose", "--config", str(cfg), "--samples", "2000", "--seed", "1",
-                 "--out", str(d / "train"), "--save-model", str(model)]) == 0
+    assert cli_model["rc"] == 0
+    model = cli_model["model"]
     sim = d / "sim.parquet"
     # recorded under the model's own conditions: the scaled nominal model of tiny_toml
     scaled = d / "scaled.toml"

@@ -121,18 +121,18 @@ def test_round_trip_gives_identical_predictions_and_residuals(trained):
     _assert_same_content(model, again, data.features)
 
 
-def test_cli_save_model_writes_a_loadable_file(trained, tmp_path, capsys):
-    path = tmp_path / "cli.rfdc"
-    rc = main(["diagnose", "--config", str(trained["cfg"]), "--samples", "2000", "--seed", "1",
-               "--out", str(tmp_path / "out"), "--save-model", str(path)])
-    assert rc == 0
-    assert "model saved to" in capsys.readouterr().out
-    m = load_model(path)
+def test_cli_save_model_writes_a_loadable_file(trained, cli_model):
+    # the command run by the cli_model fixture (conftest.py), shared with the log tests
+    assert cli_model["cfg"].read_text() == trained["cfg"].read_text()
+    assert cli_model["rc"] == 0
+    assert f"model saved to {cli_model['model']}" in cli_model["stdout"]
+    m = load_model(cli_model["model"])
     # Same seed, same configuration: the CLI's model predicts as the library's.
     X = trained["data"].features["ANHVSO"].astype(float)
     np.testing.assert_array_equal(m.classifiers["ANHVSO"].predict(X),
                                   trained["model"].classifiers["ANHVSO"].predict(X))
-    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporaries
+    # no temporaries
+    assert not [p for p in cli_model["dir"].iterdir() if p.name.startswith(".")]
 
 
 def _refused(path, *words):
