@@ -155,13 +155,14 @@ def test_random_split_option(tiny_config, tmp_path):
     cfg = tmp_path / "nofig.toml"
     cfg.write_text(TINY + "figures = false\nsave_dataset = false\nbaselines = []\n")
     cfg.write_text(cfg.read_text().replace('baselines = ["cart", "knn"]\n', ""))
-    assert main(["diagnose", "--config", str(cfg), "--samples", "2000", "--split",
+    assert main(["diagnose", "--config", str(cfg), "--samples", "800", "--split",
                  "random", "--out", str(out)]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["config.toml", "metrics.json",
                                                      "table3.txt"]
     m = json.loads((out / "metrics.json").read_text())
-    assert m["dataset"]["test_per_class"] == {"normal": 125, "actuator": 125, "sensor": 125,
-                                              "actuator-sensor": 125}
+    # test_fraction 0.25 of each class's 200 samples
+    assert m["dataset"]["test_per_class"] == {"normal": 50, "actuator": 50, "sensor": 50,
+                                              "actuator-sensor": 50}
 
 
 @pytest.mark.parametrize("args,extra,match", [
@@ -216,7 +217,7 @@ def test_linear_and_gaussian_kernels_side_by_side(tiny_config, tmp_path):
     cfg = tmp_path / "k.toml"
     cfg.write_text(TINY.replace('baselines = ["cart", "knn"]', "baselines = []")
                    + "figures = false\nsave_dataset = false\nrbf_components = 50\n")
-    assert main(["diagnose", "--config", str(cfg), "--samples", "2000", "--kernel",
+    assert main(["diagnose", "--config", str(cfg), "--samples", "800", "--kernel",
                  "linear,rbf", "--out", str(out)]) == 0
     m = json.loads((out / "metrics.json").read_text())
     assert m["kernel"] == "linear" and m["kernels"] == ["linear", "rbf"]
@@ -249,7 +250,7 @@ def test_failure_mid_run_leaves_nothing(tiny_config, tmp_path, monkeypatch):
     cfg.write_text(TINY + "figures = false\n")
     out = tmp_path / "o"
     with pytest.raises(RuntimeError):
-        main(["diagnose", "--config", str(cfg), "--samples", "2000", "--out", str(out)])
+        main(["diagnose", "--config", str(cfg), "--samples", "400", "--out", str(out)])
     assert not out.exists()
 
 
@@ -278,7 +279,7 @@ def test_momentum_features_add_their_own_columns(tiny_config, tmp_path):
     cfg = tmp_path / "mf.toml"
     cfg.write_text(TINY.replace('baselines = ["cart", "knn"]', "baselines = []")
                    + "figures = false\nmomentum_features = true\n")
-    assert main(["diagnose", "--config", str(cfg), "--samples", "2000", "--out", str(out)]) == 0
+    assert main(["diagnose", "--config", str(cfg), "--samples", "800", "--out", str(out)]) == 0
     m = json.loads((out / "metrics.json").read_text())
     base = ["VSO", "HVSO", "NHVSO", "ANHVSO"]
     assert list(m["observers"]) == base + [f"{n}+momentum" for n in base]
