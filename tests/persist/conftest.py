@@ -16,6 +16,7 @@ hop_s = 0.002
 warmup_s = 0.1
 onset_min_s = 0.2
 onset_max_s = 0.3
+min_fault_s = 0.01
 nn_train_runs = 2
 min_runs_per_class = 3
 motion = "fixed"
@@ -30,7 +31,10 @@ def tiny_toml() -> str:
     """A diagnosis configuration small enough to train in seconds (window 20 ticks,
     hop 2, warm-up 100 at 1 kHz), on the one [trajectory] reference that the
     recordings classified with it follow too (``motion = "fixed"``: a network trained
-    on 2 runs does not carry over to other members of the reference family)."""
+    on 2 runs does not carry over to other members of the reference family).
+    ``min_fault_s = 0.01``: an onset window needs 10 faulty ticks of its 20, so each
+    fault run gives about five (with the default 0.1 s, clamped to the window, only
+    the window that starts at the onset: 3,496 runs for 2000 samples instead of 301)."""
     return TINY
 
 

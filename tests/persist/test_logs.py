@@ -89,11 +89,10 @@ def test_simulate_output_is_classified_window_by_window(env, capsys):
     assert len(csv) == 1 + p["run"].size and csv[0].startswith('"run","observer"')
     # What the windows say, per run. Measured (seed 3, the tiny model of seed 1, whose
     # SVM saw 0.2 N*m faults only: this 5 N*m one is 25 times outside its training
-    # range): after the onset joint 2 is named in 65-81 % of the windows, as an
-    # actuator fault in 36-60 %, normal in up to 35 % (those in the 100 ms after the
-    # onset, while the residual rises: the linear boundary extrapolated that far is
-    # arbitrary); before it 2 % or fewer windows name joint 2 as an actuator fault,
-    # 64-85 % are normal, and all of those ending by 0.2 s are normal.
+    # range): after the onset joint 2 is named in 96-99 % of the windows, as an
+    # actuator fault in 88-96 %, normal in up to 4 % (those in the 100 ms after the
+    # onset, while the residual rises); before it 2 % or fewer windows name joint 2 as
+    # an actuator fault, 67-75 % are normal, and all of those ending by 0.2 s are normal.
     # Thresholds keep a margin for platform rounding.
     cls = np.asarray(p["class"])
     joint = np.asarray(p["joint"])
@@ -104,12 +103,12 @@ def test_simulate_output_is_classified_window_by_window(env, capsys):
         before = run & (np.asarray(p["t_end_s"]) <= ONSET_S + 1e-9)
         early = run & (np.asarray(p["t_end_s"]) <= 0.2 + 1e-9)
         assert after.sum() == 141 and before.sum() == 91 and early.sum() == 41
-        assert (joint[after] == 2).mean() > 0.55, (r, (joint[after] == 2).mean())
-        assert act2[after].mean() > 0.3, (r, act2[after].mean())
+        assert (joint[after] == 2).mean() > 0.85, (r, (joint[after] == 2).mean())
+        assert act2[after].mean() > 0.75, (r, act2[after].mean())
         assert act2[before].mean() < 0.05, (r, act2[before].mean())
-        assert (cls[before] == "normal").mean() > 0.5, (r, (cls[before] == "normal").mean())
+        assert (cls[before] == "normal").mean() > 0.55, (r, (cls[before] == "normal").mean())
         assert (cls[early] == "normal").mean() > 0.9, (r, (cls[early] == "normal").mean())
-        assert (cls[after] == "normal").mean() < 0.45, (r, (cls[after] == "normal").mean())
+        assert (cls[after] == "normal").mean() < 0.15, (r, (cls[after] == "normal").mean())
 
 
 def test_plain_schema_csv_gives_the_same_predictions(env):
