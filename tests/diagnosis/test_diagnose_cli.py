@@ -20,6 +20,7 @@ hop_s = 0.002
 warmup_s = 0.1
 onset_min_s = 0.2
 onset_max_s = 0.3
+min_fault_s = 0.01
 nn_train_runs = 2
 min_runs_per_class = 3
 baselines = ["cart", "knn"]
