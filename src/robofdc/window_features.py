@@ -36,7 +36,7 @@ from __future__ import annotations
 import numpy as np
 
 from robofdc.errors import bad
-from robofdc.features import energy_at, window_sum_at
+from robofdc.features import energy_at, feature_names, window_sum_at
 
 #: Feature blocks a ``[diagnosis] feature_sets`` entry may join, in column order.
 BLOCKS: tuple[str, ...] = ("energy", "level", "contrast", "rest", "momentum")
@@ -69,6 +69,8 @@ def feature_set_label(blocks: tuple[str, ...]) -> str:
 def block_names(block: str, n_joints: int) -> tuple[str, ...]:
     """Column names of one block for ``n_joints`` joints (the energy block's are
     :func:`robofdc.features.feature_names`)."""
+    if block == "energy":
+        return feature_names(n_joints)
     j = range(1, n_joints + 1)
     return {"level": tuple(f"L_tau{i}" for i in j),
             "contrast": tuple([f"Eprev_pos{i}" for i in j] + [f"Eprev_tau{i}" for i in j]),

@@ -261,11 +261,13 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
     if any("momentum" in b for b in sets) and not extras:
         raise bad("feature_sets", "no momentum block without the classical statistics "
                   "(extras)", list(settings.feature_sets))
-    columns = [(name, obs, b) for name, obs in {**observers, **oracle}.items() for b in sets
-               if name in oracle or b != ("energy",)]
+    # the further Table 3 columns of each observer: every feature set but the paper's
+    # energies (already in feats), which the oracle observers have as a column too
+    extra_sets = {name: [b for b in sets if name in oracle or b != ("energy",)]
+                  for name in {**observers, **oracle}}
     extra = {f"{name}{feature_set_label(b)}": np.empty(
-        (n, sum(len(block_names(k, n_joints)) if k != "energy" else 2 * n_joints for k in b)),
-        dtype=np.float32) for name, _, b in columns}
+        (n, sum(len(block_names(k, n_joints)) for k in b)), dtype=np.float32)
+        for name, bs in extra_sets.items() for b in bs}
     observable = np.ones(n, dtype=bool)
     need_rest = any("rest" in b for b in sets)
     bounds = np.searchsorted(design.run, np.arange(0, len(design.specs) + 1))
@@ -313,15 +315,17 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
         for name, obs in ({**observers, **oracle}.items() if local.size else ()):
             out = run_observer(obs, res.y, res.tau_meas, dt)
             ch = residual_channels(out.position_residual, out.torque_residual)
+            energy = energy_at(ch, local, start, design.window)
             if name in feats:
-                feats[name][rows] = energy_at(ch, local, start, design.window)
-            for cname, cobs, b in columns:
-                if cname == name:
-                    mom_cols = (np.concatenate([classical["torque"][rows],
-                                                classical["step"][rows]], axis=1)
-                                if "momentum" in b else None)
-                    extra[f"{name}{feature_set_label(b)}"][rows] = window_blocks(
-                        b, ch, rest, local, start, design.window, mom_cols)
+                feats[name][rows] = energy
+            for b in extra_sets[name]:
+                more = tuple(k for k in b if k != "energy")
+                mom_cols = (np.concatenate([classical["torque"][rows],
+                                            classical["step"][rows]], axis=1)
+                            if "momentum" in more else None)
+                extra[f"{name}{feature_set_label(b)}"][rows] = np.concatenate(
+                    [energy] + ([window_blocks(more, ch, rest, local, start, design.window,
+                                               mom_cols)] if more else []), axis=1)
             del out, ch
         obs_s += time.perf_counter() - t
         say(f"runs {r1}/{len(design.specs)}")
@@ -396,8 +400,8 @@ def dataset_columns(data: Dataset) -> dict[str, np.ndarray]:
         cols["observable"] = data.observable
     n = data.n_joints
     for name, X in {**data.features, **(data.extra_features or {})}.items():
-        suffix = name.split("+", 1)[1].split("+") if "+" in name else []
-        names = list(feature_names(n)) + [c for b in suffix for c in block_names(b, n)]
+        blocks = ["energy"] + (name.split("+")[1:] if "+" in name else [])
+        names = [c for b in blocks for c in block_names(b, n)]
         for k, f in enumerate(names):
             cols[f"{name}.{f}"] = X[:, k]
     for stat in ("torque", "step"):
