@@ -81,6 +81,7 @@ nav:
       - robofdc.detection: api/detection.md
       - robofdc.logs: api/logs.md
       - robofdc.bags: api/bags.md
+      - robofdc.calibration: api/calibration.md
       - robofdc.persist: api/persist.md
       - robofdc.campaign: api/campaign.md
       - robofdc.scenario: api/scenario.md

@@ -37,7 +37,9 @@ The *predicted joint* of a faulty window is
 the model's median fault-free training energy per feature (the isolation rule of
 :mod:`robofdc.detection.metrics`, per window); it is 0 when the predicted class is normal.
 By default only ANHVSO's classifier is used (the paper's best); ``observers=`` (CLI
-``--observer``) picks others or all.
+``--observer``) picks others or all. A model calibrated on the robot it meets
+(:mod:`robofdc.calibration`, ``--calibrate SECONDS`` / ``--healthy LOG``) multiplies the
+energies by its ``energy_scale`` before the classifier and the joint rule.
 """
 
 from __future__ import annotations
@@ -306,6 +308,8 @@ def classify_runs(model, runs: Sequence[RecordedRun], observers: Sequence[str] |
             E = energy_at(ch, np.zeros(starts.size, dtype=np.int64), starts, model.window)
             if not np.all(np.isfinite(E)):
                 raise bad("--input", "finite residual energies", f"run {rec.run}: overflow")
+            if model.energy_scale and name in model.energy_scale:  # a calibrated model
+                E = E * model.energy_scale[name]
             cls = np.asarray(model.classifiers[name].predict(E), dtype=np.int64)
             ratio = E / model.reference[name]
             joint = np.argmax(np.maximum(ratio[:, :nj], ratio[:, nj:]), axis=1) + 1
@@ -349,41 +353,85 @@ def write_predictions(out_dir: str | Path, cols: Mapping[str, np.ndarray],
     return finals
 
 
+def _read_any(path: str | Path, model, topic: str | None, joint_names: str | None):
+    """(columns, bag or None) of a Parquet / CSV log or a ROS bag."""
+    from robofdc.bags import is_bag
+    if is_bag(path):
+        bag = read_bag_log(path, model, topic=topic, joint_names=joint_names)
+        return bag.columns, bag
+    return read_columns(path, topic=topic, joint_names=joint_names), None
+
+
 def diagnose_log(model_path: str | Path, log_path: str | Path, out_dir: str | Path,
                  observers: Sequence[str] | None = None, *, topic: str | None = None,
-                 joint_names: str | None = None) -> dict[str, Any]:
+                 joint_names: str | None = None, calibrate_s: float | None = None,
+                 healthy: str | Path | None = None) -> dict[str, Any]:
     """Load a model, validate a log, classify it, write the predictions (all or nothing).
 
     ``log_path`` is a Parquet or CSV log or a ROS bag (``topic`` and ``joint_names``:
     bag only, :func:`robofdc.bags.read_bag`); a bag's topic, stamps, first stamp and
     joint map are recorded in the metadata (``robofdc.input_bag``).
 
+    With ``calibrate_s`` (s) the first ``calibrate_s`` of every run are declared
+    fault-free, and with ``healthy`` (a fault-free log of the same robot, any format
+    ``log_path`` takes) all of that log is: the model is calibrated on it first
+    (:func:`robofdc.calibration.calibrate`; recorded as ``robofdc.calibration``). The
+    column ``calibration`` marks the windows that start inside a run's calibration
+    stretch: they are reported and not counted.
+
     Returns
     -------
     dict
         ``{"runs": n, "windows": n_rows, "observers": [...], "counts": {observer:
-        {class: windows}}, "files": [paths]}``.
+        {class: windows}}, "files": [paths], "calibration": report or None}``;
+        ``counts`` leave out the calibration windows.
     """
     from robofdc import __version__
     from robofdc.persist import load_model
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise bad("--out", "a directory", str(out))
+    if calibrate_s is not None and healthy is not None:
+        raise bad("--healthy", "no --calibrate as well (one calibration stretch)", str(healthy))
+    if calibrate_s is not None and not (np.isfinite(calibrate_s) and calibrate_s > 0):
+        raise bad("--calibrate", "a positive duration in s", calibrate_s)
     model = load_model(model_path)
     if observers is not None and list(observers) == ["all"]:
         observers = list(model.classifiers)
-    from robofdc.bags import is_bag
-    bag = None
-    if is_bag(log_path):
-        bag = read_bag_log(log_path, model, topic=topic, joint_names=joint_names)
-        cols = bag.columns
-    else:
-        cols = read_columns(log_path, topic=topic, joint_names=joint_names)
+    cols, bag = _read_any(log_path, model, topic, joint_names)
     runs = validate_log(cols, n_joints=model.n_joints, dt=model.dt,
                         min_steps=model.warmup + model.window, where=str(log_path))
-    pred = classify_runs(model, runs, observers)
-    names = list(dict.fromkeys(pred["observer"].tolist()))
-    counts = {n: {c: int(np.sum((pred["observer"] == n) & (pred["class"] == c)))
+    names = list(observers) if observers else [model.manifest["default_observer"]]
+    for n in names:
+        if n not in model.classifiers:
+            raise bad("--observer", f"one of {list(model.classifiers)} or all", n)
+    calibration = None
+    if calibrate_s is not None or healthy is not None:
+        from robofdc.calibration import calibrate
+        if calibrate_s is not None:
+            k = int(round(calibrate_s / model.dt))
+            short = [r for r in runs if r.t.size < k + model.window]
+            if short:
+                raise bad("--calibrate", "runs longer than the stretch by one window at "
+                          "least", f"run {short[0].run}: {short[0].t.size * model.dt:g} s")
+            stretches = [(r.position[:k], r.torque[:k]) for r in runs]
+        else:
+            hcols, _ = _read_any(healthy, model, topic, joint_names)
+            hruns = validate_log(hcols, n_joints=model.n_joints, dt=model.dt,
+                                 min_steps=model.warmup + model.window, where=str(healthy))
+            stretches = [(r.position, r.torque) for r in hruns]
+        cal = calibrate(model, stretches, observers=names)
+        model, calibration = cal.model, {
+            "stretch": (f"first {calibrate_s:g} s of each run" if calibrate_s is not None
+                        else f"whole of {healthy}"), **cal.report}
+    pred = classify_runs(model, runs, names)
+    until = {r.run: r.t[0] + (calibrate_s or 0.0) - 1e-9 for r in runs}
+    pred["calibration"] = np.asarray([ts < until[r] for r, ts in
+                                      zip(pred["run"].tolist(), pred["t_start_s"].tolist())],
+                                     dtype=bool) if calibrate_s is not None else \
+        np.zeros(pred["run"].size, dtype=bool)
+    scored = ~pred["calibration"]
+    counts = {n: {c: int(np.sum(scored & (pred["observer"] == n) & (pred["class"] == c)))
                   for c in model.classes} for n in names}
     meta = {"robofdc.version": __version__, "robofdc.model": str(model_path),
             "robofdc.input": str(log_path),
@@ -392,13 +440,17 @@ def diagnose_log(model_path: str | Path, log_path: str | Path, out_dir: str | Pa
                 "window_ticks": model.window, "hop_ticks": model.hop,
                 "warmup_ticks": model.warmup, "dt_s": model.dt,
                 "joint_rule": "argmax_j max(E_pos_j/ref_pos_j, E_tau_j/ref_tau_j); 0 if normal",
+                "energies": ("as the classifier saw them: times the calibration's "
+                             "energy_scale" if calibration else "as computed"),
                 "units": {"t_start_s": "s", "t_end_s": "s", "E_pos": "rad^2",
                           "E_tau": "(N*m)^2"}})}
     if bag is not None:
         meta["robofdc.input_bag"] = bag.describe()
+    if calibration is not None:
+        meta["robofdc.calibration"] = json.dumps(calibration)
     files = write_predictions(out, pred, meta)
     return {"runs": len(runs), "windows": int(pred["run"].size), "observers": names,
-            "counts": counts, "files": [str(f) for f in files]}
+            "counts": counts, "files": [str(f) for f in files], "calibration": calibration}
 
 
 __all__ = ["DT_RTOL", "LOG_SUFFIXES", "RecordedRun", "classify_runs", "diagnose_log",

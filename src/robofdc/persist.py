@@ -96,6 +96,10 @@ class DiagnosisModel:
     reference : dict of str -> ndarray of shape (12,)
         Median fault-free window energy per feature (rad^2, then (N*m)^2).
     network : TorqueNetwork or None
+    energy_scale : dict of str -> ndarray of shape (12,), or None
+        Factor on each feature's energy before the classifier and the joint rule, per
+        observer: set by :func:`robofdc.calibration.calibrate` (the fault-free level of
+        the robot met brought to ``reference``); None (no factor) as loaded.
     """
 
     manifest: dict
@@ -103,6 +107,7 @@ class DiagnosisModel:
     classifiers: dict
     reference: dict
     network: Any = None
+    energy_scale: dict | None = None
 
     @property
     def dt(self) -> float:

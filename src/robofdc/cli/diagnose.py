@@ -16,6 +16,8 @@ robofdc diagnose --samples 40000 --out out/diag
 robofdc diagnose --kernel linear,rbf --out out/diag --save-model out/model.rfdc
 # classify a recorded log (Parquet or CSV) with a saved model, every observer
 robofdc diagnose --load-model out/model.rfdc --input log.csv --out out/pred --observer all
+# calibrated first on the log's first 2 s, declared fault-free (another robot, controller)
+robofdc diagnose --load-model out/model.rfdc --input log.parquet --calibrate 2 --out out/pred
 # a ROS 2 bag directory (or a ROS 1 .bag): JointState resampled to the model's rate
 robofdc diagnose --load-model out/model.rfdc --input run_bag --topic /joint_states --out out/pred
 """
@@ -60,6 +62,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="with a bag --input: the bag's joint names of the robot's joints, "
                    "e.g. shoulder=joint1,elbow=joint2,... (ROBOT: a joint name of the "
                    "model's robot or its number 1..n; default: the robot's own names)")
+    p.add_argument("--calibrate", default=None, type=float, metavar="SECONDS",
+                   help="with --load-model: declare the first SECONDS of each run of --input "
+                   "fault-free and calibrate the model on them (nominal model, network, "
+                   "residual levels; docs/models-and-logs.md); their windows are reported, "
+                   "not counted")
+    p.add_argument("--healthy", type=Path, default=None, metavar="LOG",
+                   help="with --load-model: calibrate on this fault-free log of the same "
+                   "robot instead")
     p.add_argument("--observer", default=None,
                    help="with --load-model: observer whose SVM predicts (default ANHVSO) "
                    "or all")
@@ -77,7 +87,8 @@ def run(args: argparse.Namespace) -> int:
     if args.load_model is not None or args.input is not None:
         return _run_load_model(args)
     for flag, value in (("--observer", args.observer), ("--topic", args.topic),
-                        ("--joint-names", args.joint_names)):
+                        ("--joint-names", args.joint_names), ("--calibrate", args.calibrate),
+                        ("--healthy", args.healthy)):
         if value is not None:
             raise bad(flag, "only with --load-model", value)
     if args.save_model is not None and args.save_model.is_dir():
@@ -130,7 +141,14 @@ def _run_load_model(args: argparse.Namespace) -> int:
                       str(value))
     observers = None if args.observer is None else [args.observer]
     summary = diagnose_log(args.load_model, args.input, args.out, observers,
-                           topic=args.topic, joint_names=args.joint_names)
+                           topic=args.topic, joint_names=args.joint_names,
+                           calibrate_s=args.calibrate, healthy=args.healthy)
+    cal = summary["calibration"]
+    if cal is not None:
+        before, after = cal["torque_rms_before_Nm"], cal["torque_rms_after_Nm"]
+        print(f"calibrated on the {cal['stretch']}: torque residual rms "
+              f"{max(before):.3g} -> {max(after):.3g} N*m (worst joint), link scales "
+              + " ".join(f"{x:.3f}" for x in cal["link_scale"]))
     for name, counts in summary["counts"].items():
         cells = ", ".join(f"{c} {k}" for c, k in counts.items())
         print(f"{name}: {cells} windows")

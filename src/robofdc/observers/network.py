@@ -41,7 +41,7 @@ Weights are saved as ``.npz`` with ``allow_pickle=False``; nothing is pickled.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
 import numba as nb
@@ -51,7 +51,7 @@ from robofdc import dynamics as dyn
 from robofdc.errors import ConfigError, bad
 
 __all__ = ["TorqueNetwork", "train_torque_network", "bipolar_sigmoid", "network_features",
-           "smooth_derivatives"]
+           "smooth_derivatives", "keep_predictive_joints"]
 
 
 def bipolar_sigmoid(x: np.ndarray) -> np.ndarray:
@@ -404,12 +404,26 @@ def train_torque_network(nominal, y: np.ndarray, tau: np.ndarray, dt: float, *, 
                         np.array([v_sign]), qvt.min(axis=0), qvt.max(axis=0))
     if held is None:
         return net
-    xv, tv = training_set(nominal, held[0], held[1], dt, window_s=window_s, v_sign=v_sign,
-                          skip_s=skip_s, stride=stride)
+    return keep_predictive_joints(net, nominal, held[0], held[1], dt, window_s=window_s,
+                                  skip_s=skip_s, stride=stride)
+
+
+def keep_predictive_joints(net: TorqueNetwork, nominal, y: np.ndarray, tau: np.ndarray,
+                           dt: float, *, window_s: float = 0.05, skip_s: float = 0.3,
+                           stride: int = 8) -> TorqueNetwork:
+    """``net`` with zero output on every joint where it predicts held-out runs no better
+    than zero.
+
+    The target is :func:`training_set`'s, ``M qdd + h - tau`` of ``nominal`` on runs the
+    network was not fitted on (``y`` rad, ``tau`` N*m, shape (n_runs, n_steps, n)); a
+    joint whose mean squared error with the network is not below the target's own mean
+    square gets zero output weights, bias and offset (``tau_nn_j = 0``).
+    """
+    n = net.n_joints
+    xv, tv = training_set(nominal, y, tau, dt, window_s=window_s,
+                          v_sign=float(net.v_sign[0]), skip_s=skip_s, stride=stride)
     pred = net(xv[:, :n], xv[:, n:2 * n], xv[:, 3 * n:])
     useless = np.mean((tv - pred) ** 2, axis=0) >= np.mean(tv ** 2, axis=0)
-    return TorqueNetwork(x_mean, x_scale, 2.0 * a1.T, 2.0 * c1,
-                         np.where(useless[:, None], 0.0, a2.T), np.where(useless, 0.0, c2),
-                         np.where(useless, 0.0, y_mean), y_scale,
-                         np.array([v_sign]), qvt.min(axis=0), qvt.max(axis=0))
+    return replace(net, w2=np.where(useless[:, None], 0.0, net.w2),
+                   b2=np.where(useless, 0.0, net.b2), y_mean=np.where(useless, 0.0, net.y_mean))
 
