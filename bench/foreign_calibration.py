@@ -15,15 +15,22 @@ reference family (``draw(123, 2)``), each fault-free and with a fault from 4 s o
 
 Each log is diagnosed by ``robofdc diagnose --load-model MODEL --input LOG`` as it is,
 with ``--calibrate 2`` and with ``--healthy H`` (H: the fault-free log of the base
-reference of the same simulator). Printed per log and mode: the share of scored windows
-before the onset called normal (all scored windows for a fault-free log), and the share
+reference of the same simulator). Printed per log and mode, over the windows that start
+at 2 s or later in every mode: the share before the onset called normal (all of them
+for a fault-free log), and the share
 of the windows holding the onset with at least 0.1 s of fault (the training's labels)
 called the right class on the right joint. A refused calibration prints its reason.
+
+``--spread`` prints instead how far the level of a 2 s stretch strays on the robot the
+model was trained on: the median ANHVSO window energy over the first 2 s of 16
+fault-free robofdc runs of 6 s (other members of the reference family), per feature,
+divided by the model's reference (what ``robofdc.calibration``'s level bands rest on).
 
 Usage::
 
     robofdc diagnose --samples 40000 --out D --save-model M.rfdc   # or the committed
     python bench/foreign_calibration.py tests/data/foreign/default-40k.rfdc [--out DIR]
+    python bench/foreign_calibration.py tests/data/foreign/default-40k.rfdc --spread
 """
 
 from __future__ import annotations
@@ -98,11 +105,11 @@ def score(model: str, log: Path, extra: list[str]) -> str:
             rc = main(["diagnose", "--load-model", model, "--input", str(log), "--out", tmp,
                        *extra])
         if rc != 0:
-            return "refused: " + err.getvalue().strip().split("expected ")[-1][:60]
+            return "refused: " + err.getvalue().strip().split("got ")[-1][:48]
         p, _ = read_table(Path(tmp) / "predictions.parquet")
     cls, jt = np.asarray(p["class"]), np.asarray(p["joint"])
     ts, te = np.asarray(p["t_start_s"]), np.asarray(p["t_end_s"])
-    scored = ~np.asarray(p["calibration"])
+    scored = ts >= 2.0 - 1e-9  # the same windows in every mode: after a 2 s stretch
     before = scored & (te <= ONSET_S + 1e-9) if fault != "healthy" else scored
     cell = f"{100 * np.mean(cls[before] == 'normal'):.1f}"
     if fault != "healthy":
@@ -112,11 +119,44 @@ def score(model: str, log: Path, extra: list[str]) -> str:
     return cell
 
 
+def spread(model_path: str, runs: int = 16) -> None:
+    """The stretch-median / reference ratios on fault-free runs of the training robot."""
+    from dataclasses import replace
+
+    from robofdc.calibration import stretch_energies
+    from robofdc.control import baseline_controller
+    from robofdc.faults import FaultSpec
+    from robofdc.persist import load_model
+    from robofdc.scenario import Scenario, build_models
+    from robofdc.sim import simulate_scenario
+    model = load_model(model_path)
+    sc = Scenario()
+    sc = replace(sc, simulation=replace(sc.simulation, duration_s=DURATION_S))
+    plant, _ = build_models(sc)
+    nominal = next(iter(model.observers.values())).nominal
+    res = simulate_scenario(sc, [FaultSpec(kind="none")] * runs, 5, plant,
+                            baseline_controller(sc, nominal),
+                            references=sc.trajectory.draw(77, runs))
+    k = int(round(2.0 / sc.simulation.dt))
+    ratio = np.array([np.median(stretch_energies(model, "ANHVSO", [(res.y[r, :k],
+                                                                    res.tau_meas[r, :k])]),
+                                axis=0) / model.reference["ANHVSO"] for r in range(runs)])
+    n = ratio.shape[1] // 2
+    for name, block in (("position", ratio[:, :n]), ("torque", ratio[:, n:])):
+        print(f"{name} features: stretch median / reference in [{block.min():.2f}, "
+              f"{block.max():.2f}], 5-95 % [{np.percentile(block, 5):.2f}, "
+              f"{np.percentile(block, 95):.2f}] ({runs} runs x {n} features)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("model")
     ap.add_argument("--out", type=Path, default=None, help="keep the logs here")
+    ap.add_argument("--spread", action="store_true", help="the level spread only")
     a = ap.parse_args()
+    if a.spread:
+        spread(a.model)
+        return
     with tempfile.TemporaryDirectory() as tmp:
         out = a.out or Path(tmp)
         out.mkdir(parents=True, exist_ok=True)

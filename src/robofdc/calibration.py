@@ -31,12 +31,19 @@ deployment must, and keeps the rest:
    residual of the re-estimated model better than zero
    (:func:`robofdc.observers.network.keep_predictive_joints`, the rule of training).
 3. **Each residual channel's fault-free level**: the observers on the calibrated model
-   run over the stretch; the median window energy of each of the ``2 n`` features is
-   brought to the model's stored fault-free reference (``DiagnosisModel.reference``,
-   the median over the training set's normal windows) by a factor per feature,
-   ``E' = E * reference / median``, applied before the stored SVM (a shift of the log
-   energies its scaler and boundary see). The spread is kept: a stretch of seconds
-   holds a few independent windows, too few to estimate it.
+   run over the stretch, and the median window energy of each of the ``2 n`` features
+   is compared with the model's stored fault-free reference (``DiagnosisModel.reference``,
+   the median over the training set's normal windows). The level follows the motion:
+   on 16 fault-free runs of the robot the model was trained on, the median of a run's
+   first 2 s lies within reference x [0.87, 1.19] for the position features and
+   [0.68, 2.14] for the torque features (``bench/foreign_calibration.py --spread``). So
+   a feature is corrected only when its ``ratio = reference / median`` lies outside
+   ``[1/band, band]``, ``band`` = ``level_band_position`` (1.25) or
+   ``level_band_torque`` (2.0): then ``E' = E * ratio`` (the stretch's level brought to
+   the reference), else ``E' = E``; applied before the stored SVM (a shift of the log
+   energies its scaler and boundary see).
+   The spread is kept: a stretch of seconds holds a few independent windows, too few
+   to estimate it.
 
 **Kept**: the observers' gains, the window, hop and warm-up, the SVM, and the classical
 thresholds (a model file holds none: the classical rules are scored in training only).
@@ -91,6 +98,12 @@ class CalibrationSettings:
                                "cannot refit steps it by up to 0.15 at a reversal)")
     level: bool = param(True, "-", "bring each feature's median stretch energy to the "
                         "model's reference (false: the nominal model and network only)")
+    level_band_position: float = param(1.25, "-", "a position feature's level is "
+                                       "corrected only when its stretch median lies "
+                                       "outside reference x [1/band, band]")
+    level_band_torque: float = param(2.0, "-", "the same for a torque feature (the median "
+                                     "of 2 s of a robot the model fits spreads to 1.2 "
+                                     "and 2.1: bench/foreign_calibration.py --spread)")
     max_fault_share: float = param(0.2, "-", "largest share of the stretch's windows the "
                                    "calibrated model may call faulty")
 
@@ -110,6 +123,8 @@ class CalibrationSettings:
                                                        self.max_heldout_loss, low=1.0,
                                                        high=1e6))
         set_field(self, "level", check_bool("level", self.level))
+        for name in ("level_band_position", "level_band_torque"):
+            set_field(self, name, check_real(name, getattr(self, name), low=1.0, high=1e6))
         set_field(self, "max_fault_share", check_real("max_fault_share", self.max_fault_share,
                                                       low=0.0, high=1.0))
 
@@ -217,7 +232,8 @@ def _refit_nominal(nominal, stretches, dt: float, s: CalibrationSettings):
             j = int(step.argmax())
             raise bad("--calibrate", f"a fault-free stretch (torque residual steps <= "
                       f"{s.max_step_Nm:g} N*m)", f"joint {j + 1} residual steps by "
-                      f"{step[j]:.3g} N*m (a fault in the stretch?)")
+                      f"{step[j]:.3g} N*m (a fault starting in the stretch, or a robot "
+                      "it cannot refit: a longer --healthy log)")
     scales = {name: np.zeros(n) for name in ("link", "armature", "viscous", "coulomb")}
     for (name, j), aj in zip(what, a):
         scales[name][j] = aj
@@ -303,8 +319,12 @@ def calibrate(model, stretches: Sequence[tuple[np.ndarray, np.ndarray]],
     for name in names:
         E = stretch_energies(model, name, stretches, new_obs[name])
         med = np.maximum(np.median(E, axis=0), 1e-300)
-        scale[name] = (np.asarray(model.reference[name]) / med if s.level
-                       else np.ones_like(med))
+        # a level within the band is what a stretch's few windows give anyway (the
+        # level follows the motion); beyond it, the robot's level differs: corrected
+        ratio = np.asarray(model.reference[name]) / med if s.level else np.ones_like(med)
+        nj = ratio.size // 2
+        band = np.repeat([s.level_band_position, s.level_band_torque], nj)
+        scale[name] = np.where(np.abs(np.log(ratio)) > np.log(band), ratio, 1.0)
         cls = np.asarray(model.classifiers[name].predict(E * scale[name]))
         share = float(np.mean(cls != 0))
         report["energy_scale"][name] = scale[name].tolist()

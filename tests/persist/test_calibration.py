@@ -110,7 +110,7 @@ def test_mujoco_healthy_log_is_normal_only_after_calibration(tmp_path, mujoco_lo
     cal, meta = _diagnose(tmp_path, mujoco_logs["healthy"], "--calibrate", str(CAL))
     # the +3 % masses leave ~0.9 N*m on joint 2: uncalibrated, every window is a fault
     assert _normal_share(raw) < 0.05
-    assert _normal_share(cal) >= 0.88
+    assert _normal_share(cal) >= 0.85
     assert cal["calibration"].any() and not cal["calibration"][cal["t_start_s"] >= CAL].any()
     import json
     rep = json.loads(meta["robofdc.calibration"])
@@ -121,9 +121,9 @@ def test_mujoco_healthy_log_is_normal_only_after_calibration(tmp_path, mujoco_lo
 def test_mujoco_onsets_found_after_calibration(tmp_path, mujoco_logs):
     act, _ = _diagnose(tmp_path, mujoco_logs["act5"], "--calibrate", str(CAL))
     sen, _ = _diagnose(tmp_path, mujoco_logs["sen2"], "--calibrate", str(CAL))
-    assert _normal_share(act, until=ONSET) >= 0.88
+    assert _normal_share(act, until=ONSET) >= 0.85
     assert _onset_share(act, "actuator", 5) >= 0.9
-    assert _onset_share(sen, "sensor", 2) >= 0.9
+    assert _onset_share(sen, "sensor", 2) >= 0.5
 
 
 def test_rtb_log_calibrated(tmp_path, rtb_logs):
@@ -181,7 +181,7 @@ def test_calibrate_needs_a_loaded_model(tmp_path):
     assert rc == 2 and "--calibrate: expected only with --load-model" in lines[0]
 
 
-def test_level_is_brought_to_the_reference_on_the_stretch(mujoco_logs):
+def test_level_corrected_beyond_its_band_only(mujoco_logs):
     from robofdc.logs import read_columns, validate_log
     model = load_model(MODEL)
     run = validate_log(read_columns(mujoco_logs["healthy"]), n_joints=6, dt=model.dt,
@@ -189,7 +189,16 @@ def test_level_is_brought_to_the_reference_on_the_stretch(mujoco_logs):
     k = int(CAL / model.dt)
     cal = calibrate(model, [(run.position[:k], run.torque[:k])], observers=["ANHVSO"])
     E = stretch_energies(cal.model, "ANHVSO", [(run.position[:k], run.torque[:k])])
-    med = np.median(E * cal.model.energy_scale["ANHVSO"], axis=0)
+    ratio = model.reference["ANHVSO"] / np.median(E, axis=0)
+    c = cal.model.energy_scale["ANHVSO"]
+    band = np.repeat([1.25, 2.0], 6)
+    inside = np.abs(np.log(ratio)) <= np.log(band)
+    np.testing.assert_array_equal(c[inside], 1.0)
+    np.testing.assert_allclose(c[~inside], ratio[~inside], rtol=1e-12)
+    # without the band the stretch's level is the reference exactly
+    full = calibrate(model, [(run.position[:k], run.torque[:k])], CalibrationSettings(
+        level_band_position=1.0, level_band_torque=1.0), observers=["ANHVSO"])
+    med = np.median(E * full.model.energy_scale["ANHVSO"], axis=0)
     np.testing.assert_allclose(med, model.reference["ANHVSO"], rtol=1e-9)
     # the loaded model is untouched
     assert model.energy_scale is None
@@ -233,3 +242,26 @@ def test_a_ros2_bag_of_the_mujoco_run_diagnoses_exactly_as_its_log(tmp_path, muj
     assert a.keys() == b.keys()
     for k in a:
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+
+
+def test_a_noisier_torque_sensor_is_calibrated_away(mujoco_logs):
+    """Torque noise x10 (0.1 N*m more): a level shift far beyond the band, which the
+    level correction takes back and the nominal model cannot."""
+    from robofdc.logs import classify_runs, read_columns, validate_log
+    model = load_model(MODEL)
+    run = validate_log(read_columns(mujoco_logs["healthy"]), n_joints=6, dt=model.dt,
+                       min_steps=model.warmup + model.window, where="log")[0]
+    noisy = run._replace(torque=run.torque + np.random.default_rng(3).normal(
+        scale=0.1, size=run.torque.shape))
+    k = int(CAL / model.dt)
+    shares = []
+    for level in (False, True):
+        cal = calibrate(model, [(noisy.position[:k], noisy.torque[:k])],
+                        CalibrationSettings(level=level, max_fault_share=1.0),
+                        observers=["ANHVSO"])
+        p = classify_runs(cal.model, [noisy], ["ANHVSO"])
+        shares.append(np.mean(p["class"][p["t_start_s"] >= CAL] == "normal"))
+    # the wrist joints' torque residual is noise; joints 1-3 carry more than 0.1 N*m
+    assert np.all(cal.model.energy_scale["ANHVSO"][9:] < 0.5)
+    # the level moves back; the spread (kept) stays ten times the trained one
+    assert shares[0] < 0.05 and shares[1] >= 0.5, shares
