@@ -103,3 +103,45 @@ def test_per_run_references_shared_by_each_fault_and_its_normal_run(result):
     np.testing.assert_allclose(per["actuator"]["phase_deg"], np.rad2deg(ref.phase[1]))
     # the fault's effect is what remains: the normal condition's difference is zero
     assert max(res["metrics"]["BVSC"]["normal"]["max_position_difference_rad"]) == 0.0
+
+
+def _short(onset=0.6, model=ModelMismatch(source="scaled")):
+    s = Scenario(model=model)
+    return dataclasses.replace(s, fault=dataclasses.replace(s.fault, onset_s=onset))
+
+
+def test_disturbance_adaptation_rejects_the_actuator_fault_better_than_mfbvsc():
+    # the AMFBVSC's switching acceleration enters v2' where the 0.2 N*m fault torque
+    # does (adaptation = "disturbance", the default); the MFBVSC has none. The default
+    # (identified) nominal model: the scaled one leaves 14 N*m of Coulomb friction on
+    # joint 2 unmodelled, beyond the switching's reach (docs/method-control.md)
+    res = run_control_experiment(_short(model=ModelMismatch()), controllers=["MFBVSC", "AMFBVSC"],
+                                 faults=["actuator"], duration=1.2, seed=1, transient_s=0.5)
+    m = {n: res["metrics"][n]["actuator"] for n in ("MFBVSC", "AMFBVSC")}
+    assert all(mm["finite"] for mm in m.values())
+    amf, mf = (m[n]["at_fault_joint"]["max_position_difference_rad"] for n in ("AMFBVSC", "MFBVSC"))
+    assert amf < 0.5 * mf
+    amf, mf = (m[n]["at_fault_joint"]["rms_position_difference_rad"] for n in ("AMFBVSC", "MFBVSC"))
+    assert amf < 0.5 * mf
+    # the added switching is at most d_max * mu = 3 rad/s^2 times the inertia
+    assert max(m["AMFBVSC"]["max_abs_torque_Nm"]) < max(m["MFBVSC"]["max_abs_torque_Nm"]) + 20.0
+
+
+def test_printed_adaptation_reproduces_the_former_amfbvsc_bit_for_bit():
+    # adaptation = "printed" is the former AMFBVSC (d_f scales mu1, mu2 of v3'): its
+    # metrics on this short run, written as exact binary floats, as that code gave them
+    from robofdc.control.gains import ControlSettings
+    res = run_control_experiment(_short(), ControlSettings(adaptation="printed"),
+                                 controllers=["AMFBVSC"], faults=["actuator"], duration=0.8,
+                                 seed=1, transient_s=0.5)
+    m = res["metrics"]["AMFBVSC"]["actuator"]
+    former = {
+        "max_position_difference_rad": ["0x1.12bfbb8c70000p-17", "0x1.24721ef478000p-14",
+                                        "0x1.e05b7ecc00000p-17"],
+        "rms_tracking_error_rad": ["0x1.0dbcf70b84d75p-9", "0x1.b2e77b2029537p-11",
+                                   "0x1.5914fabf13d75p-10"],
+        "control_effort_Nm": ["0x1.7551d8903f12cp+4", "0x1.4a5e0e2f8d994p+5",
+                              "0x1.e38cadab677f2p+3"],
+    }
+    for key, values in former.items():
+        assert m[key][:3] == [float.fromhex(v) for v in values], key

@@ -67,3 +67,21 @@ def test_network_training_settings():
         ControlSettings(network_train_runs=0)
     with pytest.raises(ConfigError, match="train_network"):
         ControlSettings(train_network=1)
+
+
+def test_adaptation_setting():
+    # a configuration without the key gets the disturbance reading; a bad value is one
+    # line naming the file's key
+    assert build_sections({"control": {}}, CONFIG_SECTIONS)["control"].adaptation == "disturbance"
+    assert ControlSettings().adaptive().adaptation == "disturbance"
+    s = build_sections({"control": {"adaptation": "printed"}}, CONFIG_SECTIONS)["control"]
+    assert s.adaptive().adaptation == "printed"
+    with pytest.raises(ConfigError, match=r"^control\.adaptation: expected") as exc:
+        build_sections({"control": {"adaptation": "fuzzy"}}, CONFIG_SECTIONS)
+    assert "\n" not in str(exc.value)
+    with pytest.raises(ConfigError, match=r"^control\.adapt_boundary_rad_s"):
+        build_sections({"control": {"adapt_boundary_rad_s": 0.0}}, CONFIG_SECTIONS)
+    with pytest.raises(ConfigError, match=r"^control\.adapt_mu_rad_s2"):
+        build_sections({"control": {"adapt_mu_rad_s2": -1.0}}, CONFIG_SECTIONS)
+    with pytest.raises(ConfigError, match="adaptation"):
+        AdaptiveGains(adaptation=1)

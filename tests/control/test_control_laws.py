@@ -224,6 +224,38 @@ def test_adaptive_factor_is_smallest_on_the_surface_and_grows_away_from_it():
 
 
 @pytest.mark.parametrize("e_rad", [1e-4, 1e-2])
+def test_amfbvsc_disturbance_switching_enters_the_commanded_acceleration(models, e_rad):
+    # adaptation = "disturbance": one tick from rest with e > 0, e_dot = 0, so
+    # S2 = k1 e, v2 = S2 + zeta1 S1 = k1 e (1 + zeta1 dt) > 0 and its nominal rate
+    # v3 - zeta2 v2 - v1 = zeta1 S2; d_f = F(v2 / (kv e_scale), v2' / (kv e_dot_scale)),
+    # kv = k1 + zeta1 k2. The torque differs from the same controller with mu = 0 by
+    # M_nom(y) r, r = -d_f mu sat(v2 / boundary) on every joint
+    from robofdc.control.gains import BacksteppingGains
+    _, nom = models
+    q_ref = np.array([0.1, 0.7, -3.0, 0.2, 0.5, 0.1])
+    y = (q_ref + e_rad)[None]
+    b = BacksteppingGains()
+    ad = AdaptiveGains()
+    assert ad.adaptation == "disturbance"
+    on = AMFBVSC(nom, gains=b, adaptive=ad)
+    off = AMFBVSC(nom, gains=b, adaptive=AdaptiveGains(mu_rad_s2=0.0))
+    _, t_on = on.step(on.init(y, _ref(q_ref), DT), y, _ref(q_ref), _est(1), DT)
+    _, t_off = off.step(off.init(y, _ref(q_ref), DT), y, _ref(q_ref), _est(1), DT)
+    v2 = b.k1_per_s * e_rad * (1.0 + b.zeta1_per_s * DT)
+    kv = b.k1_per_s + b.zeta1_per_s * b.k2
+    d_f = float(evaluate(adaptive_fuzzy(ad), v2 / (kv * ad.e_scale_rad),
+                         b.zeta1_per_s * b.k1_per_s * e_rad / (kv * ad.e_dot_scale_rad_s)))
+    assert ad.d_min <= d_f <= ad.d_max
+    r = -d_f * ad.mu_rad_s2 * min(v2 / ad.boundary_rad_s, 1.0) * np.ones(6)
+    np.testing.assert_allclose((t_on - t_off)[0], nom.mass_matrix(y[0]) @ r, rtol=1e-9,
+                               atol=1e-12)
+    # the printed mu1, mu2 of v3' are not scaled: with mu = 0 it is the MFBVSC
+    mf = make_controller("MFBVSC", nom)
+    _, t_mf = mf.step(mf.init(y, _ref(q_ref), DT), y, _ref(q_ref), _est(1), DT)
+    np.testing.assert_array_equal(t_off, t_mf)
+
+
+@pytest.mark.parametrize("e_rad", [1e-4, 1e-2])
 def test_amfbvsc_scales_switching_gain(models, e_rad):
     # One tick from rest with e > 0, e_dot = 0 (the velocity filter starts at qd_ref):
     # S2 = k1 e, S1 = dt S2, v2 = S2 + zeta1 S1 > 0, v3 = zeta2 v2 + v1 + zeta1 S2 > 0,
@@ -240,8 +272,8 @@ def test_amfbvsc_scales_switching_gain(models, e_rad):
     no_switch = BacksteppingGains(mu1_rad_s3=0.0, mu2_rad_s3=0.0)
     dtau = {}
     d_f = {}
-    for key, ad in (("small", AdaptiveGains(d_min=0.1, d_max=0.2)),
-                    ("large", AdaptiveGains(d_min=5.0, d_max=6.0))):
+    for key, ad in (("small", AdaptiveGains(adaptation="printed", d_min=0.1, d_max=0.2)),
+                    ("large", AdaptiveGains(adaptation="printed", d_min=5.0, d_max=6.0))):
         on, off = AMFBVSC(nom, gains=b, adaptive=ad), AMFBVSC(nom, gains=no_switch, adaptive=ad)
         _, t_on = on.step(on.init(y, _ref(q_ref), DT), y, _ref(q_ref), _est(1), DT)
         _, t_off = off.step(off.init(y, _ref(q_ref), DT), y, _ref(q_ref), _est(1), DT)

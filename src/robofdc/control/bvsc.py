@@ -22,7 +22,10 @@ zeta3 v3^2 - mu1 |v3| - mu2 v3 sgn(v2) <= -sum zeta_i v_i^2 - (mu1 - mu2)|v3|``
 continuous -- the reason the BVSC chatters less than the VSC. The torque is the
 nominal inverse dynamics (the ``alpha, beta, gamma`` of Eq. 41-42)::
 
-    tau = M_nom(q) (qdd_ref + a) + C_nom(q, qd) qd + g_nom(q)  [+ U_fuzzy - Theta_hat]
+    tau = M_nom(q) (qdd_ref + a [+ r]) + C_nom(q, qd) qd + g_nom(q)  [+ U_fuzzy - Theta_hat]
+
+with ``r`` the AMFBVSC's switching acceleration on the disturbance channel
+(:func:`adaptive_switching`, ``[control] adaptation = "disturbance"``).
 
 Position is the measurement ``y`` (minus the estimated sensor offset in MFBVSC /
 AMFBVSC); velocity is ``y`` differentiated and low-pass filtered (first order), or the
@@ -51,11 +54,14 @@ from robofdc.trajectory import Reference
 
 # indices into the gain vector ``g`` of the kernels
 G_DT, G_K1, G_K2, G_Z1, G_Z2, G_Z3, G_MU1, G_MU2, G_ALPHA_V, G_E, G_DE, G_U, G_KI, \
-    G_PILIM, G_ALPHA_TH, G_JUMP, G_AD_E, G_AD_DE, G_ALPHA_HP, G_HOLD = range(20)
-N_GAINS = 20
-# indices into the flag vector
+    G_PILIM, G_ALPHA_TH, G_JUMP, G_AD_E, G_AD_DE, G_ALPHA_HP, G_HOLD, G_AD_MU, G_AD_PHI, \
+    G_AD_VS, G_AD_VDS = range(24)
+N_GAINS = 24
+# indices into the flag vector; F_ADAPT: 0 none, 1 printed (mu1, mu2 of v3'),
+# 2 disturbance (switching on the commanded acceleration, see adaptive_switching)
 F_FUZZY, F_ADAPT, F_OBS_VEL, F_COMP, F_SENSOR = range(5)
 N_FLAGS = 5
+ADAPT_PRINTED, ADAPT_DISTURBANCE = 1, 2
 
 
 class BVSCState(NamedTuple):
@@ -91,6 +97,21 @@ class BVSCState(NamedTuple):
 @nb.njit(cache=True, inline="always")
 def _sgn(x):
     return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+@nb.njit(cache=True, inline="always")
+def adaptive_switching(v2, df, mu, phi):
+    """The AMFBVSC's switching acceleration on the disturbance channel, rad/s^2.
+
+    ``r = -d_f mu sat(v2 / phi)``: added to the commanded acceleration (not to the
+    backstepping state ``a``), it enters ``v2' = v3 - zeta2 v2 - v1 + k2 (d + r)``
+    exactly where the lumped disturbance ``d = M^-1 (fault + model error)`` does, so
+    that ``v2 k2 (d + r) <= -k2 (d_f mu - |d|) |v2|`` outside the boundary layer
+    ``|v2| < phi`` (rad/s, sized from the measurement noise of ``v2``). ``d_f`` is the
+    Eq. 58 factor on the sliding variable ``v2`` and its nominal rate.
+    """
+    s = v2 / phi
+    return -df * mu * min(max(s, -1.0), 1.0)
 
 
 @nb.njit(cache=True)
@@ -156,7 +177,7 @@ def bvsc_core(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr,
         S3 = k1 * ed + k2 * a[i]
         mu1 = g[G_MU1]
         mu2 = g[G_MU2]
-        if flags[F_ADAPT] != 0:
+        if flags[F_ADAPT] == ADAPT_PRINTED:
             df = evaluate_scalar(fz_ad, e / g[G_AD_E], ed / g[G_AD_DE])
             mu1 *= df
             mu2 *= df
@@ -190,6 +211,10 @@ def bvsc_core(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr,
         pos[i] = yc
         vel[i] = v
         acc[i] = qddr[i] + an
+        if flags[F_ADAPT] == ADAPT_DISTURBANCE:
+            # where the fault torque enters: v2' = v3 - zeta2 v2 - v1 + k2 (d + r)
+            dfd = evaluate_scalar(fz_ad, v2 / g[G_AD_VS], dv2 / g[G_AD_VDS])
+            acc[i] += adaptive_switching(v2, dfd, g[G_AD_MU], g[G_AD_PHI])
         extra[i] = uf
         o_y_prev[i] = y[i]
         o_vm[i] = vm
@@ -324,7 +349,11 @@ class BVSC:
         """The kernel's flag vector (``F_*`` order)."""
         og = self._obs_gains()
         obs = self._observer
-        return np.array([self._fuzzy, self._adaptive, obs and og.use_observer_velocity,
+        adapt = 0
+        if self._adaptive:
+            adapt = (ADAPT_DISTURBANCE if self._adapt_gains().adaptation == "disturbance"
+                     else ADAPT_PRINTED)
+        return np.array([self._fuzzy, adapt, obs and og.use_observer_velocity,
                          obs and og.compensate_fault, obs and og.sensor_offset_estimation],
                         dtype=np.int64)
 
@@ -343,6 +372,11 @@ class BVSC:
         g[G_JUMP] = o.jump_threshold_rad
         g[G_AD_E], g[G_AD_DE] = ad.e_scale_rad, ad.e_dot_scale_rad_s
         g[G_HOLD] = float(round(o.jump_hold_s / dt))
+        g[G_AD_MU], g[G_AD_PHI] = ad.mu_rad_s2, ad.boundary_rad_s
+        # the fuzzy inputs of the disturbance reading: v2 and its rate, scaled as the v2
+        # of an error of e_scale (e_dot_scale) at rest
+        kv = b.k1_per_s + b.zeta1_per_s * b.k2
+        g[G_AD_VS], g[G_AD_VDS] = kv * ad.e_scale_rad, kv * ad.e_dot_scale_rad_s
         return g
 
     def init(self, y0: np.ndarray, ref0: Reference, dt: float) -> BVSCState:

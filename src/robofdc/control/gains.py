@@ -8,7 +8,8 @@ negative or non-finite gain raises a one-line :class:`~robofdc.errors.ConfigErro
 * :class:`BacksteppingGains` -- Eq. 42-54, integral sliding surface and backstepping;
 * :class:`FuzzyPIDGains` -- Eq. 55, PD-fuzzy (Table 2) plus PI-fuzzy;
 * :class:`ObserverFeedbackGains` -- Eq. 56, use of the ANHVSO outputs;
-* :class:`AdaptiveGains` -- Eq. 57-58, fuzzy scaling of ``mu1``, ``mu2``.
+* :class:`AdaptiveGains` -- Eq. 57-58, fuzzy scaling of the switching gains (on the
+  disturbance channel by default, or the printed ``mu1``, ``mu2`` of ``v3'``).
 
 :class:`ControlSettings` is the flat ``[control]`` configuration section that builds
 all of them (``robofdc config`` lists its keys).
@@ -19,7 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from robofdc.errors import bad
-from robofdc.params import check_bool, check_int, check_real, param, set_field
+from robofdc.params import check_bool, check_choice, check_int, check_real, param, set_field
 
 
 def _positive(obj, names, *, zero_ok=False, high=1e6):
@@ -129,21 +130,44 @@ class ObserverFeedbackGains:
                       self.fault_highpass_hz)
 
 
+#: Readings of Eq. 57-58 (``[control] adaptation``).
+ADAPTATIONS: tuple[str, ...] = ("disturbance", "printed")
+
+
 @dataclass(frozen=True)
 class AdaptiveGains:
-    """Fuzzy online tuning of the switching gains (Eq. 58).
+    """Fuzzy online tuning of the switching gains (Eq. 57-58).
 
-    ``mu_i(adaptive) = mu_i * d_f`` with ``d_f = F(e / e_scale, e_dot / e_dot_scale)``
-    in ``[d_min, d_max]``: small near the surface (less chattering), large far from it.
+    ``d_f`` in ``[d_min, d_max]``: small near the surface (less chattering), large far
+    from it. It scales
+
+    * ``adaptation = "disturbance"`` (default): the switching acceleration
+      ``-d_f mu sat(v2 / boundary)`` added to the commanded acceleration, i.e. Eq. 57's
+      ``alpha [mu1(adaptive) sgn ...]`` term of ``U_VSC``, where the fault torque enters
+      (``v2' = ... + k2 (d + r)``); ``d_f = F(v2 / (kv e_scale), v2' / (kv e_dot_scale))``
+      on the sliding variable, ``kv = k1 + zeta1 k2``;
+    * ``adaptation = "printed"``: ``d_f = F(e / e_scale, e_dot / e_dot_scale)`` scales
+      the backstepping pair ``mu1 sgn(v3) + mu2 sgn(v2)`` of ``v3'``, which the
+      disturbance does not enter (measured: within 3 % of the MFBVSC).
     """
 
+    adaptation: str = param("disturbance", "-", "what d_f scales: disturbance (a switching "
+                            "acceleration on v2, where the fault enters) | printed (mu1, mu2 "
+                            "of v3')")
+    mu_rad_s2: float = param(1.0, "rad/s^2", "switching acceleration on the disturbance "
+                             "channel before the factor d_f (adaptation = disturbance)")
+    boundary_rad_s: float = param(0.02, "rad/s", "boundary layer of sat(v2 / boundary): 5 std "
+                                  "of v2's noise at 0.001 deg (adaptation = disturbance)")
     e_scale_rad: float = param(2e-3, "rad", "error at which the tuning input saturates")
     e_dot_scale_rad_s: float = param(2e-2, "rad/s", "error rate at which the tuning input saturates")
     d_min: float = param(0.2, "-", "smallest gain factor d_f")
     d_max: float = param(3.0, "-", "largest gain factor d_f")
 
     def __post_init__(self) -> None:
-        _positive(self, ("e_scale_rad", "e_dot_scale_rad_s", "d_min", "d_max"))
+        set_field(self, "adaptation", check_choice("adaptation", self.adaptation, ADAPTATIONS))
+        _positive(self, ("e_scale_rad", "e_dot_scale_rad_s", "d_min", "d_max",
+                         "boundary_rad_s"))
+        _positive(self, ("mu_rad_s2",), zero_ok=True)
         if self.d_max <= self.d_min:
             raise bad("d_max", f"a number > d_min = {self.d_min:g}", self.d_max)
 
@@ -184,6 +208,11 @@ class ControlSettings:
                                 "(seed = test seed + network_seed_offset); false: the given network")
     network_train_runs: int = param(2, "-", "fault-free training runs per controller (train_network)")
     network_seed_offset: int = param(1000, "-", "training seed minus test seed (>= 1: never the test noise)")
+    adaptation: str = param("disturbance", "-", "AMFBVSC: d_f scales a switching acceleration "
+                            "on the disturbance channel (disturbance) or the printed mu1, mu2 "
+                            "of v3' (printed); docs/method-control.md")
+    adapt_mu_rad_s2: float = param(1.0, "rad/s^2", "AMFBVSC switching acceleration (disturbance)")
+    adapt_boundary_rad_s: float = param(0.02, "rad/s", "AMFBVSC boundary layer on v2 (disturbance)")
     adapt_e_scale_rad: float = param(2e-3, "rad", "AMFBVSC tuning error scale")
     adapt_e_dot_scale_rad_s: float = param(2e-2, "rad/s", "AMFBVSC tuning error-rate scale")
     adapt_d_min: float = param(0.2, "-", "AMFBVSC smallest gain factor")
@@ -232,7 +261,8 @@ class ControlSettings:
 
     def adaptive(self) -> AdaptiveGains:
         """The AMFBVSC gain adaptation (``adapt_*`` fields)."""
-        return _named(AdaptiveGains, e_scale_rad=self.adapt_e_scale_rad,
+        return _named(AdaptiveGains, adaptation=self.adaptation, mu_rad_s2=self.adapt_mu_rad_s2,
+                      boundary_rad_s=self.adapt_boundary_rad_s, e_scale_rad=self.adapt_e_scale_rad,
                       e_dot_scale_rad_s=self.adapt_e_dot_scale_rad_s, d_min=self.adapt_d_min,
                       d_max=self.adapt_d_max)
 
@@ -241,7 +271,7 @@ class ControlSettings:
 _PREFIX = {VSCGains: {"bandwidth_rad_s": "vsc_bandwidth_rad_s", "mu1_rad_s2": "vsc_mu1_rad_s2",
                       "mu2_rad_s2": "vsc_mu2_rad_s2"},
            FuzzyPIDGains: {"n_points": "fuzzy_points"},
-           AdaptiveGains: {}, BacksteppingGains: {}, ObserverFeedbackGains: {}}
+           AdaptiveGains: {"adaptation": "adaptation"}, BacksteppingGains: {}, ObserverFeedbackGains: {}}
 _PART_PREFIX = {FuzzyPIDGains: "fuzzy_", AdaptiveGains: "adapt_"}
 
 
