@@ -90,6 +90,7 @@ nav:
           - robofdc.errors: api/errors.md
           - robofdc.params: api/params.md
           - robofdc.io: api/io.md
+          - robofdc.cluster: api/cluster.md
           - robofdc.seeds: api/seeds.md
           - robofdc.fuzzy: api/fuzzy.md
           - robofdc.gaussian_svm: api/gaussian_svm.md

@@ -30,7 +30,6 @@ uninterrupted run.
 from __future__ import annotations
 
 import json
-import logging
 import os
 import time
 from collections.abc import Callable
@@ -38,6 +37,7 @@ from pathlib import Path
 
 from robofdc.campaign.design import FORMAT_VERSION, Campaign
 from robofdc.campaign.tasks import SETUP, SHARDS, prepare_setup, run_point, shard_path
+from robofdc.cluster import dask_client
 from robofdc.config import as_dict
 from robofdc.errors import ConfigError, bad
 from robofdc.params import check_int
@@ -126,19 +126,6 @@ def missing_points(campaign: Campaign, out_dir: str | Path) -> tuple[list[int], 
     return missing, removed
 
 
-def _cluster(scheduler: str | None, workers: int):
-    from dask.distributed import Client, LocalCluster
-    if scheduler is not None:
-        try:
-            return Client(scheduler, timeout="20s"), None
-        except (OSError, TimeoutError) as exc:
-            raise bad("--scheduler", "the address of a running Dask scheduler",
-                      f"{scheduler} ({exc.__class__.__name__})") from None
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=":0", silence_logs=logging.ERROR)
-    return Client(cluster), cluster
-
-
 def run_campaign(campaign: Campaign, out_dir: str | Path, *, scheduler: str | None = None,
                  workers: int = 2, progress: Callable[[str], None] | None = None) -> dict:
     """Run (or resume) a campaign into ``out_dir``.
@@ -149,8 +136,8 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, scheduler: str | No
     out_dir : path
         Output directory (created).
     scheduler : str, optional
-        Address of an existing Dask scheduler (``tcp://host:port``); default: start a
-        LocalCluster.
+        Address of an existing Dask scheduler (``tcp://host:port``) or ``local:N``
+        (:func:`robofdc.cluster.dask_client`); default: start a LocalCluster of ``workers``.
     workers : int
         Worker processes of the LocalCluster (one thread each).
     progress : callable, optional
@@ -183,8 +170,7 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, scheduler: str | No
     if missing:
         from dask.distributed import as_completed
         # connect first: a wrong --scheduler fails before minutes of setup
-        client, cluster = _cluster(scheduler, workers)
-        try:
+        with dask_client(scheduler, workers) as client:
             ts = time.perf_counter()
             prepare_setup(campaign, out, say)
             summary["setup_s"] = time.perf_counter() - ts
@@ -208,10 +194,6 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, scheduler: str | No
                 if done % max(1, len(futures) // 20) == 0 or done == len(futures):
                     say(f"tasks {done}/{len(futures)}")
                 fut.release()
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
     tasks_s = time.perf_counter() - t
     if missing:
         # no task of this campaign runs now: temporaries of killed workers can go

@@ -14,6 +14,8 @@ EXAMPLES = """
 robofdc diagnose --samples 40000 --out out/diag
 # both SVM kernels, the model kept for recorded logs
 robofdc diagnose --kernel linear,rbf --out out/diag --save-model out/model.rfdc
+# the data set on 4 local Dask workers, in shards under out/big/shards (rerun to resume)
+robofdc diagnose --samples 400000 --out out/big --scheduler local:4
 # classify a recorded log (Parquet or CSV) with a saved model, every observer
 robofdc diagnose --load-model out/model.rfdc --input log.csv --out out/pred --observer all
 # a ROS 2 bag directory (or a ROS 1 .bag): JointState resampled to the model's rate
@@ -47,6 +49,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--save-model", type=Path, metavar="PATH",
                    help="also save the trained pipeline (observers, network, SVMs) to PATH "
                    "(docs/models-and-logs.md)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="generate the data set on Dask: a scheduler's address "
+                   "(tcp://host:port) or local:N (N local worker processes); each chunk "
+                   "writes --out/shards/chunk-NNNNN.parquet and a rerun with the same "
+                   "command reuses them (docs/diagnosis.md)")
     p.add_argument("--load-model", type=Path, metavar="PATH",
                    help="classify --input with a saved model instead of training one")
     p.add_argument("--input", type=Path, metavar="LOG",
@@ -67,6 +74,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from robofdc.cluster import local_workers
     from robofdc.config import load_scenario
     from robofdc.errors import bad
     from robofdc.diagnosis import (SPLITS, check_kernels, check_references, check_samples,
@@ -87,6 +95,8 @@ def run(args: argparse.Namespace) -> int:
         check_kernels("--kernel", args.kernel)
     split = check_choice("--split", args.split, SPLITS)
     samples = check_samples(args.samples)
+    if args.scheduler is not None:
+        local_workers(args.scheduler)
     if args.out.exists() and not args.out.is_dir():
         raise bad("--out", "a directory", str(args.out))
     overrides = {"simulation": {"seed": args.seed}, "robot": robot_overrides(args),
@@ -103,7 +113,8 @@ def run(args: argparse.Namespace) -> int:
 
     metrics = run_diagnosis(scenario, settings, samples=samples, split=split, kernel=kernels,
                             seed=scenario.simulation.seed, out_dir=args.out, progress=say,
-                            gains=sections.get("observers"), model_path=args.save_model)
+                            gains=sections.get("observers"), model_path=args.save_model,
+                            scheduler=args.scheduler)
     print(format_table3(metrics))
     t = metrics["timings_s"]
     print(f"total {t['total_s']:.1f} s; outputs in {args.out}")
@@ -124,7 +135,7 @@ def _run_load_model(args: argparse.Namespace) -> int:
                   str(args.load_model))
     for flag, value in (("--config", args.config), ("--save-model", args.save_model),
                         ("--seed", args.seed), ("--robot", args.robot),
-                        ("--model", args.model)):
+                        ("--model", args.model), ("--scheduler", args.scheduler)):
         if value is not None:
             raise bad(flag, "no value with --load-model (the model holds its configuration)",
                       str(value))

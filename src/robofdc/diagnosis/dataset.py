@@ -5,7 +5,8 @@ Pipeline of :func:`generate_dataset`: train the NHVSO/ANHVSO torque network on
 ``nn_train_runs`` separate fault-free runs (their own noise and, with ``motion =
 "varied"``, their own reference draws; never the diagnosis runs) -> simulate the
 designed runs (:func:`robofdc.diagnosis.design.design_runs`) in chunks of
-``chunk_runs``, each run on its own reference (numba-batched closed loop, baseline
+``chunk_runs`` (:func:`robofdc.diagnosis.shards.compute_chunk`, in this process or one
+Dask task per chunk), each run on its own reference (numba-batched closed loop, baseline
 computed-torque PID) -> run each observer offline on the recorded ``(y, tau_meas)``
 -> residual energies of the kept windows (paper Eq. 23, :mod:`robofdc.features`);
 beside them the observers' quality on separate runs (:mod:`robofdc.diagnosis.quality`)
@@ -27,19 +28,20 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from robofdc.diagnosis.design import (REFERENCE_SEED_KEY, RunDesign, design_runs,
-                                      observable_windows)
+from robofdc.diagnosis.design import REFERENCE_SEED_KEY, RunDesign, design_runs
 from robofdc.diagnosis.quality import simulate_quality
-from robofdc.diagnosis.settings import OBSERVERS, DiagnosisSettings
+from robofdc.diagnosis.settings import OBSERVERS, DiagnosisSettings, config_toml
+from robofdc.diagnosis.shards import (ChunkJob, ChunkRows, ChunkShared, chunk_jobs,
+                                      compute_chunk, example_runs, present_shards, read_shard,
+                                      run_chunks, shard_key)
 from robofdc.errors import bad
 from robofdc.faults import CLASSES, FaultSpec
-from robofdc.features import energy_at, feature_names, residual_channels
+from robofdc.features import feature_names
 from robofdc.identify.nominal import identified_nominal
 from robofdc.scenario import Scenario, build_models
 from robofdc.seeds import sub_seed
-from robofdc.trajectory import REFERENCE_UNITS, ReferenceBatch
-from robofdc.window_features import (block_names, feature_set_label, parse_feature_set,
-                                     rest_flags, window_blocks)
+from robofdc.trajectory import REFERENCE_UNITS
+from robofdc.window_features import block_names, feature_set_label, parse_feature_set
 
 #: Fault kinds of the figure runs (:func:`example_runs`), in the order of :data:`CLASSES`.
 FAULT_KINDS_ORDER = ("none", "actuator", "sensor", "actuator-sensor")
@@ -148,7 +150,9 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
                      *, observer_factory: ObserverFactory | None = None, gains=None,
                      progress: Callable[[str], None] | None = None,
                      extras: bool = True,
-                     extra_observers: Mapping[str, ObserverBuilder] | None = None) -> Dataset:
+                     extra_observers: Mapping[str, ObserverBuilder] | None = None,
+                     scheduler: str | None = None, out_dir: str | Path | None = None
+                     ) -> Dataset:
     """Simulate the designed runs and compute every observer's residual energies.
 
     Parameters
@@ -174,15 +178,22 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
         Observer`` (:class:`robofdc.sim.Observer`), called once with the same fault-free
         runs as the factory (``y`` rad, ``tau`` N*m, shape (n_runs, n_steps, n_joints)).
         A name the factory already uses is refused (``ConfigError``).
+    scheduler : str, optional
+        Compute the chunks on a Dask cluster (a scheduler address or ``local:N``,
+        :mod:`robofdc.cluster`), each writing its shard into ``out_dir/shards``
+        (:mod:`robofdc.diagnosis.shards`): a rerun reuses the shards of the same
+        configuration, seed and samples. Default: in this process. The data set is the
+        same either way.
+    out_dir : path, optional
+        Where the shards go (needed with ``scheduler``).
 
     Returns
     -------
     Dataset
     """
     from robofdc.control import baseline_controller  # numba kernels: loaded when needed
-    from robofdc.detection.momentum import (MomentumSettings, momentum_residual,
-                                            window_statistics)
-    from robofdc.sim import Observer, run_observer, simulate_scenario
+    from robofdc.detection.momentum import MomentumSettings
+    from robofdc.sim import Observer, simulate_scenario
 
     say = progress or (lambda msg: None)
     timings: dict[str, float] = {}
@@ -190,6 +201,13 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
     design = design_runs(scenario, settings, samples, seed)
     plant, nominal = build_models(scenario)
     varied = settings.motion == "varied"
+    jobs = chunk_jobs(design, settings, fixed=not varied)
+    if scheduler is not None:  # a directory of another data set is refused before any run
+        if out_dir is None:
+            raise bad("scheduler", "an output directory for the shards (out_dir)", scheduler)
+        toml = config_toml(scenario, settings, gains)
+        keys = {job.index: shard_key(toml, seed, samples, job.index) for job in jobs}
+        present_shards(out_dir, keys)
     traj = scenario.trajectory
     traj.check_limits(plant.q_min, plant.q_max, family=varied)
     controller = baseline_controller(scenario, nominal)
@@ -250,13 +268,10 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
     # Figure runs: the scenario's [fault] joint and magnitudes, onset mid-range, on the
     # base reference whatever the motion (so that the figures compare like with like).
     onset_fig = 0.5 * (settings.onset_min_s + settings.onset_max_s)
-    example_specs = [replace(scenario.fault, kind=k, onset_s=onset_fig)
-                     for k in FAULT_KINDS_ORDER]
-    ex_res = None
+    example_specs = tuple(replace(scenario.fault, kind=k, onset_s=onset_fig)
+                          for k in FAULT_KINDS_ORDER)
     n = design.run.shape[0]
     n_joints = plant.n_joints
-    feats = {name: np.empty((n, 2 * n_joints), dtype=np.float32) for name in names}
-    classical = {k: np.empty((n, n_joints), dtype=np.float32) for k in ("torque", "step")}
     sets = [parse_feature_set("feature_sets", f) for f in settings.feature_sets]
     if any("momentum" in b for b in sets) and not extras:
         raise bad("feature_sets", "no momentum block without the classical statistics "
@@ -265,82 +280,56 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
     # energies (already in feats), which the oracle observers have as a column too
     extra_sets = {name: [b for b in sets if name in oracle or b != ("energy",)]
                   for name in {**observers, **oracle}}
+    feats = {name: np.empty((n, 2 * n_joints), dtype=np.float32) for name in names}
+    classical = {k: np.empty((n, n_joints), dtype=np.float32) for k in ("torque", "step")}
     extra = {f"{name}{feature_set_label(b)}": np.empty(
         (n, sum(len(block_names(k, n_joints)) for k in b)), dtype=np.float32)
         for name, bs in extra_sets.items() for b in bs}
     observable = np.ones(n, dtype=bool)
-    need_rest = any("rest" in b for b in sets)
-    bounds = np.searchsorted(design.run, np.arange(0, len(design.specs) + 1))
-    sim_s = obs_s = cl_s = 0.0
-    chunk = settings.chunk_runs
-    for ci, r0 in enumerate(range(0, len(design.specs), chunk)):
-        r1 = min(r0 + chunk, len(design.specs))
-        rows = slice(bounds[r0], bounds[r1])
-        if rows.stop == rows.start and ci > 0:  # no kept window (chunk 0 has the figure runs)
-            continue
-        t = time.perf_counter()
-        specs = design.specs[r0:r1]
-        refs = design.references.subset(slice(r0, r1)) if varied else traj
-        if ci == 0:  # the figure runs ride along with the first chunk (one loop less)
-            specs = specs + example_specs
-            if varied:
-                refs = ReferenceBatch.concatenate(
-                    [refs, ReferenceBatch.fixed(traj, len(example_specs))])
-        steps = int(design.run_steps[r0:r1].max())
-        if ci == 0:  # the figure runs need the whole run
-            steps = design.n_steps
-        res = simulate_scenario(scenario, specs, sub_seed(seed, 5, ci), plant, controller,
-                                steps, references=refs)
-        if ci == 0:
-            k = r1 - r0
-            ex_res = res.select(slice(k, None))
-            res = res.select(slice(0, k))
-        sim_s += time.perf_counter() - t
-        local = design.run[rows] - r0
-        if local.size:
-            observable[rows] = observable_windows(
-                res.qd, design.specs[r0:r1], local, design.start[rows], design.window,
-                design.label[rows], tail, dt)
-        t = time.perf_counter()
-        if local.size and extras:
-            m = momentum_residual(nominal, res.y, res.tau_meas, dt, mom, network)
-            ct, cs = window_statistics(m, local, design.start[rows], design.window, tail)
-            classical["torque"][rows], classical["step"][rows] = ct, cs
-            del m
-        cl_s += time.perf_counter() - t
-        t = time.perf_counter()
-        rest = (rest_flags(res.y, dt, settings.rest_speed_rad_s) if need_rest and local.size
-                else None)
-        start = design.start[rows]
-        for name, obs in ({**observers, **oracle}.items() if local.size else ()):
-            out = run_observer(obs, res.y, res.tau_meas, dt)
-            ch = residual_channels(out.position_residual, out.torque_residual)
-            energy = energy_at(ch, local, start, design.window)
-            if name in feats:
-                feats[name][rows] = energy
-            for b in extra_sets[name]:
-                more = tuple(k for k in b if k != "energy")
-                mom_cols = (np.concatenate([classical["torque"][rows],
-                                            classical["step"][rows]], axis=1)
-                            if "momentum" in more else None)
-                extra[f"{name}{feature_set_label(b)}"][rows] = np.concatenate(
-                    [energy] + ([window_blocks(more, ch, rest, local, start, design.window,
-                                               mom_cols)] if more else []), axis=1)
-            del out, ch
-        obs_s += time.perf_counter() - t
-        say(f"runs {r1}/{len(design.specs)}")
-    timings["simulate_s"] = sim_s
-    timings["observers_features_s"] = obs_s
-    timings["classical_s"] = cl_s
+    shared = ChunkShared(scenario, settings, seed, plant, nominal, controller, observers,
+                         oracle, extra_sets, network, mom, extras, example_specs,
+                         design.n_steps, design.window, tail, dt)
+    stage = dict.fromkeys(("simulate_s", "observers_features_s", "classical_s", "examples_s"),
+                          0.0)
+    ex_rows = None
 
-    t = time.perf_counter()
-    examples = example_runs(scenario, observers, ex_res)
+    def place(job: ChunkJob, rows: ChunkRows) -> None:
+        rs = slice(job.row0, job.row1)
+        for arrays, got in ((feats, rows.features), (extra, rows.extra),
+                            (classical, rows.classical or {})):
+            for key, X in got.items():
+                arrays[key][rs] = X
+        observable[rs] = rows.observable
+
+    if scheduler is None:  # in-process: chunk after chunk, the same chunk function
+        for job in jobs:
+            rows = compute_chunk(shared, job)
+            place(job, rows)
+            ex_rows = rows.examples if job.index == 0 else ex_rows
+            for key in stage:
+                stage[key] += rows.timings[key]
+            say(f"runs {job.r1}/{len(design.specs)}")
+    else:  # on a cluster: each chunk a task writing its shard, then the shards gathered
+        ran = run_chunks(shared, jobs, out_dir, keys, scheduler, say)
+        stage = {key: ran[key] for key in stage}
+        timings["chunks_wall_s"] = ran["chunks_wall_s"]
+        t = time.perf_counter()
+        for job in jobs:
+            rows = read_shard(out_dir, job, shared)
+            place(job, rows)
+            ex_rows = rows.examples if job.index == 0 else ex_rows
+        timings["gather_s"] = time.perf_counter() - t
+    timings["simulate_s"] = stage["simulate_s"]
+    timings["observers_features_s"] = stage["observers_features_s"]
+    timings["classical_s"] = stage["classical_s"]
+    examples = ex_rows
     examples["onset_s"] = onset_fig
-    timings["examples_s"] = time.perf_counter() - t
+    timings["examples_s"] = stage["examples_s"]
     run_joint = np.asarray([0 if s.kind == "none" else s.joint[0] for s in design.specs],
                            dtype=np.int8)
     fault_joint = np.where(design.label > 0, run_joint[design.run], 0).astype(np.int8)
     timings["dataset_s"] = time.perf_counter() - t0
+    say("data set stages (s): " + ", ".join(f"{k[:-2]} {v:.1f}" for k, v in timings.items()))
     for name, f in {**feats, **extra}.items():
         if not np.all(np.isfinite(f)):
             raise FloatingPointError(f"observer {name} produced non-finite residuals")
@@ -353,27 +342,6 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
                    {"observers": quality[0], "design": quality[1]} if extras else None,
                    nominal_info, observable, extra,
                    {"plant": plant, "controller": controller})
-
-
-def example_runs(scenario: Scenario, observers: Mapping[str, Any], res) -> dict:
-    """Residuals of the figure runs (Figs. 3-5): normal and each fault with the
-    scenario's ``[fault]`` joint and magnitudes.
-
-    ``res`` holds the four runs (:data:`FAULT_KINDS_ORDER`); :func:`generate_dataset`
-    simulates them with its first chunk, with the onset at the middle of
-    ``[onset_min_s, onset_max_s]``; they are not part of the data set.
-    Returns ``{"t": (n_steps,), "joint": j, "onset_s": s, observer: {class: (pos, tau)}}``
-    with ``pos`` (rad) and ``tau`` (N*m) of shape (n_steps,): the faulty joint's residuals.
-    """
-    from robofdc.sim import run_observer
-    f = scenario.fault
-    j = f.joint[0] - 1
-    out: dict[str, Any] = {"t": res.t, "joint": f.joint[0], "onset_s": None}
-    for name, obs in observers.items():
-        o = run_observer(obs, res.y, res.tau_meas, scenario.simulation.dt)
-        out[name] = {c: (o.position_residual[i, :, j].copy(), o.torque_residual[i, :, j].copy())
-                     for i, c in enumerate(CLASSES)}
-    return out
 
 
 def dataset_columns(data: Dataset) -> dict[str, np.ndarray]:

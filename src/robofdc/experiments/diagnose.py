@@ -25,6 +25,7 @@ from robofdc.diagnosis import (PAPER_TABLE3, QUICK_SAMPLES, SPLITS, Dataset, Dia
                                dataset_metadata, evaluate, format_table3, generate_dataset,
                                motion_summary, split_indices, split_summary,
                                with_momentum_features, write_figures)
+from robofdc.cluster import local_workers
 from robofdc.diagnosis.detectability import detectability, detectability_figure
 from robofdc.errors import bad
 from robofdc.faults import CLASSES
@@ -40,7 +41,8 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
                   out_dir: str | Path | None = None, progress: Callable[[str], None] | None = None,
                   observer_factory: ObserverFactory | None = None, gains=None,
                   model_path: str | Path | None = None,
-                  extra_observers: Mapping[str, ObserverBuilder] | None = None) -> dict:
+                  extra_observers: Mapping[str, ObserverBuilder] | None = None,
+                  scheduler: str | None = None) -> dict:
     """The whole diagnosis experiment; returns the metrics written to ``metrics.json``.
 
     Parameters
@@ -74,6 +76,12 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
     model_path : path, optional
         Also save the trained pipeline (observers, network, SVMs of the training split)
         there (:mod:`robofdc.persist` format), committed with the other outputs.
+    scheduler : str, optional
+        Generate the data set on a Dask cluster: the address of a running scheduler or
+        ``local:N`` (:mod:`robofdc.cluster`); each chunk of runs writes its shard into
+        ``out_dir/shards`` (:mod:`robofdc.diagnosis.shards`), and a rerun with the same
+        configuration, seed, samples and ``out_dir`` computes only the missing shards.
+        Needs ``out_dir``. The networks, the SVMs and the outputs stay in this process.
 
     Returns
     -------
@@ -87,9 +95,16 @@ def run_diagnosis(scenario: Scenario, settings: DiagnosisSettings, *, samples: i
     settings = dataclasses.replace(settings, kernels=kernels)  # config.toml records them
     seed = check_int("--seed", seed, low=0, high=2**63 - 1)
     check_time_base(scenario, settings)
+    if scheduler is not None:
+        local_workers(scheduler)
+        if out_dir is None:
+            raise bad("--out", "a directory for the shards of --scheduler", out_dir)
+        if Path(out_dir).exists() and not Path(out_dir).is_dir():
+            raise bad("--out", "a directory", str(out_dir))
     t_all = time.perf_counter()
     data = generate_dataset(scenario, settings, samples, seed, observer_factory=observer_factory,
-                            gains=gains, progress=progress, extra_observers=extra_observers)
+                            gains=gains, progress=progress, extra_observers=extra_observers,
+                            scheduler=scheduler, out_dir=out_dir)
     train, test = split_indices(data.label, data.run, data.design.run_class, split,
                                 settings.test_fraction, seed)
     t, fitted = time.perf_counter(), {}
