@@ -22,12 +22,14 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable, Mapping
+from contextlib import nullcontext
 from dataclasses import replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
 
+from robofdc.cluster import dask_client
 from robofdc.diagnosis.design import REFERENCE_SEED_KEY, RunDesign, design_runs
 from robofdc.diagnosis.quality import simulate_quality
 from robofdc.diagnosis.settings import OBSERVERS, DiagnosisSettings, config_toml
@@ -191,23 +193,36 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
     -------
     Dataset
     """
+    t0 = time.perf_counter()
+    design = design_runs(scenario, settings, samples, seed)
+    jobs = chunk_jobs(design, settings, fixed=settings.motion != "varied")
+    args = (scenario, settings, samples, seed, design, jobs, t0, observer_factory, gains,
+            progress, extras, extra_observers)
+    if scheduler is None:
+        return _generate(*args, None)
+    if out_dir is None:
+        raise bad("scheduler", "an output directory for the shards (out_dir)", scheduler)
+    toml = config_toml(scenario, settings, gains)
+    keys = {job.index: shard_key(toml, seed, samples, job.index) for job in jobs}
+    # a directory of another data set is refused, and a wrong address fails, before any run
+    missing = len(present_shards(out_dir, keys)) < len(jobs)
+    with dask_client(scheduler) if missing else nullcontext() as client:
+        return _generate(*args, (client, out_dir, keys))
+
+
+def _generate(scenario: Scenario, settings: DiagnosisSettings, samples: int, seed: int,
+              design: RunDesign, jobs: list[ChunkJob], t0: float, observer_factory, gains,
+              progress, extras: bool, extra_observers, cluster: tuple | None) -> Dataset:
+    """:func:`generate_dataset` once the design is cut into chunks; ``cluster``:
+    ``(client or None, out_dir, shard keys)`` to compute them as shards."""
     from robofdc.control import baseline_controller  # numba kernels: loaded when needed
     from robofdc.detection.momentum import MomentumSettings
     from robofdc.sim import Observer, simulate_scenario
 
     say = progress or (lambda msg: None)
     timings: dict[str, float] = {}
-    t0 = time.perf_counter()
-    design = design_runs(scenario, settings, samples, seed)
     plant, nominal = build_models(scenario)
     varied = settings.motion == "varied"
-    jobs = chunk_jobs(design, settings, fixed=not varied)
-    if scheduler is not None:  # a directory of another data set is refused before any run
-        if out_dir is None:
-            raise bad("scheduler", "an output directory for the shards (out_dir)", scheduler)
-        toml = config_toml(scenario, settings, gains)
-        keys = {job.index: shard_key(toml, seed, samples, job.index) for job in jobs}
-        present_shards(out_dir, keys)
     traj = scenario.trajectory
     traj.check_limits(plant.q_min, plant.q_max, family=varied)
     controller = baseline_controller(scenario, nominal)
@@ -301,7 +316,7 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
                 arrays[key][rs] = X
         observable[rs] = rows.observable
 
-    if scheduler is None:  # in-process: chunk after chunk, the same chunk function
+    if cluster is None:  # in-process: chunk after chunk, the same chunk function
         for job in jobs:
             rows = compute_chunk(shared, job)
             place(job, rows)
@@ -310,7 +325,8 @@ def generate_dataset(scenario: Scenario, settings: DiagnosisSettings, samples: i
                 stage[key] += rows.timings[key]
             say(f"runs {job.r1}/{len(design.specs)}")
     else:  # on a cluster: each chunk a task writing its shard, then the shards gathered
-        ran = run_chunks(shared, jobs, out_dir, keys, scheduler, say)
+        client, out_dir, keys = cluster
+        ran = run_chunks(shared, jobs, out_dir, keys, client, say)
         stage = {key: ran[key] for key in stage}
         timings["chunks_wall_s"] = ran["chunks_wall_s"]
         t = time.perf_counter()

@@ -400,7 +400,7 @@ def _run_chunk_task(shared: ChunkShared, job: ChunkJob, out_dir: str, key: str) 
 
 
 def run_chunks(shared: ChunkShared, jobs: Sequence[ChunkJob], out_dir: str | Path,
-               keys: Mapping[int, str], scheduler: str,
+               keys: Mapping[int, str], client,
                progress: Callable[[str], None] | None = None) -> dict:
     """Compute the chunks whose shard is missing on a Dask cluster; their shards are
     in ``OUT/shards`` on return.
@@ -413,9 +413,9 @@ def run_chunks(shared: ChunkShared, jobs: Sequence[ChunkJob], out_dir: str | Pat
         ``--out``; the workers must see it at the same path.
     keys : dict of int -> str
         :func:`shard_key` of each job's index.
-    scheduler : str
-        ``--scheduler``: a scheduler address or ``local:N``
-        (:func:`robofdc.cluster.dask_client`).
+    client : dask.distributed.Client or None
+        The cluster's client (:func:`robofdc.cluster.dask_client`); None when no shard
+        was missing at the start.
     progress : callable, optional
 
     Returns
@@ -423,10 +423,9 @@ def run_chunks(shared: ChunkShared, jobs: Sequence[ChunkJob], out_dir: str | Pat
     dict
         Seconds summed over the chunks computed now (``simulate_s``,
         ``observers_features_s``, ``classical_s``, ``examples_s``, worker time), and
-        ``chunks_wall_s`` (the task phase, the cluster's start included), ``chunks``,
+        ``chunks_wall_s`` (the task phase), ``chunks``,
         ``chunks_reused``, ``chunks_computed``.
     """
-    from robofdc.cluster import dask_client
     say = progress or (lambda msg: None)
     t0 = time.perf_counter()
     out = Path(out_dir).resolve()
@@ -437,23 +436,25 @@ def run_chunks(shared: ChunkShared, jobs: Sequence[ChunkJob], out_dir: str | Pat
                              "examples_s"), 0.0)
     if todo:
         from dask.distributed import as_completed
+        if client is None:
+            raise RuntimeError(f"shards of {out / SHARDS} went missing while this run used "
+                               "them; rerun the same command")
         (out / SHARDS).mkdir(parents=True, exist_ok=True)
         failed = []
-        with dask_client(scheduler) as client:
-            [sh] = client.scatter([shared], broadcast=True)
-            tag = keys[jobs[0].index][:12]
-            futures = {client.submit(_run_chunk_task, sh, job, str(out), keys[job.index],
-                                     key=f"robofdc-diagnose-{tag}-{job.index:05d}",
-                                     pure=False): job.index for job in todo}
-            for done, fut in enumerate(as_completed(futures), 1):
-                try:
-                    for k, v in fut.result().items():
-                        summary[k] += v
-                except Exception as exc:  # noqa: BLE001 - the other chunks go on
-                    failed.append((futures[fut], exc))
-                fut.release()
-                if done % max(1, len(todo) // 20) == 0 or done == len(todo):
-                    say(f"chunks {done}/{len(todo)}")
+        [sh] = client.scatter([shared], broadcast=True)
+        tag = keys[jobs[0].index][:12]
+        futures = {client.submit(_run_chunk_task, sh, job, str(out), keys[job.index],
+                                 key=f"robofdc-diagnose-{tag}-{job.index:05d}",
+                                 pure=False): job.index for job in todo}
+        for done, fut in enumerate(as_completed(futures), 1):
+            try:
+                for k, v in fut.result().items():
+                    summary[k] += v
+            except Exception as exc:  # noqa: BLE001 - the other chunks go on
+                failed.append((futures[fut], exc))
+            fut.release()
+            if done % max(1, len(todo) // 20) == 0 or done == len(todo):
+                say(f"chunks {done}/{len(todo)}")
         if failed:
             index, exc = min(failed, key=lambda f: f[0])
             raise RuntimeError(f"{len(failed)} of {len(todo)} chunks failed (chunk {index}: "
