@@ -95,3 +95,24 @@ def test_design_refuses_bad_sizes():
         design_runs(_scenario(), SETTINGS, 1002, seed=0)
     with pytest.raises(ConfigError, match="window_s"):
         design_runs(_scenario(0.3), SETTINGS, 1000, seed=0)
+
+
+def test_fault_sizes_over_a_range_only_when_asked():
+    """``fault_size_max``: the default keeps the paper's single size and the design it
+    had; a range draws each run's factor log-uniformly, one factor for both parts of an
+    actuator-sensor fault."""
+    import dataclasses
+    one = design_runs(_scenario(), SETTINGS, 8000, seed=3)
+    sizes = {abs(s.actuator_Nm) for s in one.specs if s.kind != "none"}
+    assert sizes == {0.2}
+    wide = design_runs(_scenario(), dataclasses.replace(SETTINGS, fault_size_max=25.0),
+                       8000, seed=3)
+    f = np.array([abs(s.actuator_Nm) / 0.2 for s in wide.specs if s.kind != "none"])
+    g = np.array([abs(s.sensor_deg) / 0.015 for s in wide.specs if s.kind != "none"])
+    np.testing.assert_allclose(f, g, rtol=1e-12)
+    assert f.min() >= 1.0 and f.max() <= 25.0
+    # log-uniform: log f / log 25 uniform on [0, 1] (a few dozen runs)
+    u = np.log(f) / np.log(25.0)
+    assert 0.3 < u.mean() < 0.7 and np.ptp(u) > 0.6
+    with pytest.raises(Exception, match="fault_size_max"):
+        dataclasses.replace(SETTINGS, fault_size_max=0.5)

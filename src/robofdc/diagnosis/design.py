@@ -7,7 +7,8 @@
   ``[simulation] duration_s`` (onset labels: until the last possible onset window
   ends, ``onset_max_s + window_s``);
 * a fault run has one fault on one joint drawn uniformly from ``fault_joints``, with a
-  random sign, the scenario's magnitudes (``[fault] actuator_Nm``, ``sensor_deg``) and
+  random sign, the scenario's magnitudes (``[fault] actuator_Nm``, ``sensor_deg``; times
+  a factor drawn log-uniformly in ``[1, fault_size_max]`` when that is above 1) and
   an onset drawn uniformly in ``[onset_min_s, onset_max_s]``; the same number of runs
   per fault class, and normal runs (every fourth round with onset labels);
 * a window ``[s, s + W)`` is a *candidate* sample if it starts after ``warmup_s``
@@ -229,8 +230,11 @@ def design_runs(scenario: Scenario, settings: DiagnosisSettings, samples: int, s
         joint = int(rng.choice(settings.fault_joints))
         sa, ss = (rng.choice([-1.0, 1.0], size=2) if settings.random_sign else (1.0, 1.0))
         onset = float(rng.uniform(settings.onset_min_s, settings.onset_max_s))
-        return FaultSpec(kind=kind, joint=(joint,), actuator_Nm=sa * act_mag,
-                         sensor_deg=ss * sen_mag, onset_s=onset)
+        # drawn only when asked for, so that the paper's single size keeps its design
+        size = (math.exp(rng.uniform(0.0, math.log(settings.fault_size_max)))
+                if settings.fault_size_max > 1.0 else 1.0)
+        return FaultSpec(kind=kind, joint=(joint,), actuator_Nm=sa * size * act_mag,
+                         sensor_deg=ss * size * sen_mag, onset_s=onset)
 
     # Interleave classes so that every chunk of runs holds all four. Onset labels take
     # few fault windows per run but leave hundreds of normal windows before each onset,

@@ -75,6 +75,10 @@ class DiagnosisSettings:
     min_runs_per_class: int = param(8, "-", "fewest runs per class (so that a split by run "
                                     "has several runs per class on each side)")
     random_sign: bool = param(True, "-", "draw each fault's sign at random (else positive)")
+    fault_size_max: float = param(1.0, "-", "each fault run's magnitudes are the [fault] "
+                                  "ones times a factor drawn log-uniformly in [1, this] "
+                                  "(1: the paper's single size; e.g. 25: 0.2-5 N*m and "
+                                  "0.015-0.375 deg)")
     test_fraction: float = param(0.25, "-", "share of the samples in the test set (paper: 0.25)")
     C: float = param(1.0, "-", "SVM slack penalty (Eq. 25)")
     loss: str = param("squared_hinge", "-", "SVM slack loss: squared_hinge (L2, fast) | hinge (L1, Eq. 25)")
@@ -150,6 +154,8 @@ class DiagnosisSettings:
         set_field(self, "min_runs_per_class", check_int("min_runs_per_class",
                                                         self.min_runs_per_class, low=2))
         set_field(self, "random_sign", check_bool("random_sign", self.random_sign))
+        set_field(self, "fault_size_max", check_real("fault_size_max", self.fault_size_max,
+                                                     low=1.0, high=1e4))
         set_field(self, "test_fraction", check_real("test_fraction", self.test_fraction,
                                                     low=0.0, low_open=True, high=0.9))
         set_field(self, "C", check_real("C", self.C, low=0.0, low_open=True, high=1e6))
