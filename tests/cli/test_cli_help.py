@@ -58,3 +58,20 @@ def test_each_command_help_ends_with_examples_its_parser_accepts(command, capsys
         assert argv[0] == command
         args = parser.parse_args(argv)                           # SystemExit(2) if not
         assert args.command == command
+
+
+def test_parser_default_samples_is_the_quick_size_and_loads_no_diagnosis():
+    """``--samples``' default is the diagnosis' quick size, and building the parser
+    (every call, ``--help`` included) imports neither the diagnosis nor scikit-learn."""
+    import subprocess
+    import sys
+
+    from robofdc.cli.diagnose import QUICK_SAMPLES as cli_quick
+    from robofdc.diagnosis import QUICK_SAMPLES
+    assert cli_quick == QUICK_SAMPLES
+    assert build_parser().parse_args(["diagnose"]).samples == QUICK_SAMPLES
+    code = ("import sys; from robofdc.cli import build_parser; build_parser(); "
+            "print(sorted(m for m in ('robofdc.diagnosis', 'sklearn') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "[]"

@@ -25,8 +25,13 @@ robofdc diagnose --load-model out/model.rfdc --input run_bag --topic /joint_stat
 """
 
 
+#: ``--samples`` when not given: :data:`robofdc.diagnosis.QUICK_SAMPLES` (tested equal).
+#: Spelled out so that building the parser (every ``robofdc`` call, ``--help``
+#: included) does not import the diagnosis and scikit-learn: 2.8 s of each call.
+QUICK_SAMPLES = 40_000
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    from robofdc.diagnosis import QUICK_SAMPLES
     p = add_command(sub, "diagnose", "fault diagnosis: observers' residual energies + SVM "
                     "(paper Table 3, Figs. 3-7)", EXAMPLES,
                     "Fault diagnosis: simulate runs, run the four observers, classify the "
