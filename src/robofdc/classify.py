@@ -188,6 +188,8 @@ def make_baseline(name: str, *, seed: int = 0, knn_neighbors: int = 5,
     knn_neighbors : int
     mlp_hidden : int
         Hidden units of the MLP.
+    n_jobs : int, optional
+        Threads of the k-NN neighbour search (-1: every core; the same neighbours).
     """
     name = check_choice("baseline", name, BASELINES)
     if name == "knn":

@@ -181,7 +181,10 @@ def evaluate(features: Mapping[str, np.ndarray], label: np.ndarray, train: np.nd
         entry: dict[str, Any] = {**per_kernel[kernels[0]], "kernels": per_kernel,
                                  "baselines": {}}
         for b in settings.baselines:
-            est = make_baseline(b, seed=seed, knn_neighbors=settings.knn_neighbors)
+            # k-NN prediction (a neighbour search per test sample) dominated paper-scale
+            # classification on one core; its threads give the same neighbours
+            est = make_baseline(b, seed=seed, knn_neighbors=settings.knn_neighbors,
+                                n_jobs=-1 if b == "knn" else None)
             t = time.perf_counter()
             est.fit(X_tr[sub], y_tr[sub])
             b_fit = time.perf_counter() - t
