@@ -26,8 +26,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "rerun the same command to resume")
     add_robot_flag(p)
     p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="existing Dask scheduler, tcp://host:port (default: start a "
-                   "LocalCluster)")
+                   help="existing Dask scheduler, tcp://host:port, or local:N (a LocalCluster "
+                   "of N workers; default: a LocalCluster of --workers)")
     p.add_argument("--workers", type=int, default=2,
                    help="worker processes of the LocalCluster, one thread each (default 2)")
     p.set_defaults(func=run)
