@@ -47,6 +47,7 @@ from __future__ import annotations
 import json
 import re
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -365,7 +366,8 @@ def _read_any(path: str | Path, model, topic: str | None, joint_names: str | Non
 def diagnose_log(model_path: str | Path, log_path: str | Path, out_dir: str | Path,
                  observers: Sequence[str] | None = None, *, topic: str | None = None,
                  joint_names: str | None = None, calibrate_s: float | None = None,
-                 healthy: str | Path | None = None) -> dict[str, Any]:
+                 healthy: str | Path | None = None,
+                 save_model: str | Path | None = None) -> dict[str, Any]:
     """Load a model, validate a log, classify it, write the predictions (all or nothing).
 
     ``log_path`` is a Parquet or CSV log or a ROS bag (``topic`` and ``joint_names``:
@@ -377,7 +379,9 @@ def diagnose_log(model_path: str | Path, log_path: str | Path, out_dir: str | Pa
     ``log_path`` takes) all of that log is: the model is calibrated on it first
     (:func:`robofdc.calibration.calibrate`; recorded as ``robofdc.calibration``). The
     column ``calibration`` marks the windows that start inside a run's calibration
-    stretch: they are reported and not counted.
+    stretch: they are reported and not counted. ``save_model`` (with a calibration only)
+    writes the calibrated model there, after the predictions (:func:`robofdc.persist.save_model`;
+    loaded again, it classifies as the calibrated model did).
 
     Returns
     -------
@@ -395,6 +399,12 @@ def diagnose_log(model_path: str | Path, log_path: str | Path, out_dir: str | Pa
         raise bad("--healthy", "no --calibrate as well (one calibration stretch)", str(healthy))
     if calibrate_s is not None and not (np.isfinite(calibrate_s) and calibrate_s > 0):
         raise bad("--calibrate", "a positive duration in s", calibrate_s)
+    if save_model is not None:
+        if calibrate_s is None and healthy is None:
+            raise bad("--save-model", "--calibrate or --healthy with --load-model (a loaded "
+                      "model is saved only calibrated)", str(save_model))
+        if Path(save_model).is_dir():
+            raise bad("--save-model", "a file path, not a directory", str(save_model))
     model = load_model(model_path)
     if observers is not None and list(observers) == ["all"]:
         observers = list(model.classifiers)
@@ -421,9 +431,11 @@ def diagnose_log(model_path: str | Path, log_path: str | Path, out_dir: str | Pa
                                  min_steps=model.warmup + model.window, where=str(healthy))
             stretches = [(r.position, r.torque) for r in hruns]
         cal = calibrate(model, stretches, observers=names)
-        model, calibration = cal.model, {
-            "stretch": (f"first {calibrate_s:g} s of each run" if calibrate_s is not None
-                        else f"whole of {healthy}"), **cal.report}
+        calibration = {"stretch": (f"first {calibrate_s:g} s of each run"
+                                   if calibrate_s is not None else f"whole of {healthy}"),
+                       "input": str(log_path if healthy is None else healthy),
+                       "model": str(model_path), **cal.report}
+        model = replace(cal.model, manifest={**cal.model.manifest, "calibration": calibration})
     pred = classify_runs(model, runs, names)
     until = {r.run: r.t[0] + (calibrate_s or 0.0) - 1e-9 for r in runs}
     pred["calibration"] = np.asarray([ts < until[r] for r, ts in
@@ -441,14 +453,23 @@ def diagnose_log(model_path: str | Path, log_path: str | Path, out_dir: str | Pa
                 "warmup_ticks": model.warmup, "dt_s": model.dt,
                 "joint_rule": "argmax_j max(E_pos_j/ref_pos_j, E_tau_j/ref_tau_j); 0 if normal",
                 "energies": ("as the classifier saw them: times the calibration's "
-                             "energy_scale" if calibration else "as computed"),
+                             "energy_scale" if model.energy_scale else "as computed"),
                 "units": {"t_start_s": "s", "t_end_s": "s", "E_pos": "rad^2",
                           "E_tau": "(N*m)^2"}})}
     if bag is not None:
         meta["robofdc.input_bag"] = bag.describe()
     if calibration is not None:
         meta["robofdc.calibration"] = json.dumps(calibration)
+    blob = None
+    if save_model is not None:
+        from robofdc.persist import model_to_bytes
+        blob = model_to_bytes(model)  # before anything is written: it can still fail
     files = write_predictions(out, pred, meta)
+    if blob is not None:
+        from robofdc.io import atomic_outputs
+        with atomic_outputs() as outs:
+            outs.path(save_model).write_bytes(blob)
+        files.append(Path(save_model))
     return {"runs": len(runs), "windows": int(pred["run"].size), "observers": names,
             "counts": counts, "files": [str(f) for f in files], "calibration": calibration}
 

@@ -25,6 +25,12 @@ holding exactly
 * ``reference.npz`` -- one array of shape (12,) per observer: the median energy of
   each feature over the normal training windows (rad^2, then (N*m)^2), read with
   ``allow_pickle=False``;
+* ``calibration.json`` (only in a model calibrated on the robot it meets,
+  ``robofdc diagnose --load-model M --healthy LOG --input LOG2 --save-model M2``):
+  ``{"energy_scale": {observer: [2 n factors]}}`` (:mod:`robofdc.calibration`); the
+  manifest then also holds ``calibration``, what the calibration re-estimated. Its
+  ``nominal.json`` and ``network.npz`` are the calibrated ones. A robofdc that predates
+  calibration refuses such a file (a member too many) rather than misread it;
 * ``svm/<observer>.skops`` -- the scikit-learn pipeline in skops' format, loaded only
   after :func:`skops.io.get_untrusted_types` shows no type outside skops' defaults and
   :data:`TRUSTED_TYPES` (:func:`load_classifier_bytes`; the campaign's stored
@@ -228,6 +234,10 @@ def model_to_bytes(model: DiagnosisModel) -> bytes:
         members["network.npz"] = _npz_bytes(
             {f.name: getattr(model.network, f.name) for f in fields(model.network)})
     members["reference.npz"] = _npz_bytes(model.reference)
+    if model.energy_scale:
+        members["calibration.json"] = json.dumps({"energy_scale": {
+            k: np.asarray(v, dtype=float).tolist() for k, v in model.energy_scale.items()}},
+            indent=1).encode("utf-8")
     for name in model.manifest["observers"]:
         members[f"svm/{name}.skops"] = sio.dumps(model.classifiers[name])
     manifest = dict(model.manifest)
@@ -378,6 +388,8 @@ def load_model(path: str | Path) -> DiagnosisModel:
         expected.add("network.npz")
     if manifest["format_version"] >= 2:
         expected.add("nominal.json")
+    if "calibration.json" in manifest["members"]:
+        expected.add("calibration.json")
     if set(manifest["members"]) != expected or set(members) != expected:
         raise _refuse(p, f"members {sorted(members)}, manifest lists "
                       f"{sorted(manifest['members'])}, expected {sorted(expected)}")
@@ -393,6 +405,19 @@ def load_model(path: str | Path) -> DiagnosisModel:
     if set(ref) != set(names) or any(a.shape != (n_feat,) or not np.all(a > 0)
                                      for a in ref.values()):
         raise _refuse(p, f"reference.npz: expected one positive ({n_feat},) array per observer")
+    energy_scale = None
+    if "calibration.json" in members:
+        try:
+            cal = json.loads(members["calibration.json"].decode("utf-8"))
+            energy_scale = {k: np.asarray(v, dtype=float) for k, v in cal["energy_scale"].items()}
+        except (UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError, ValueError,
+                AttributeError):
+            raise _refuse(p, "calibration.json is not an energy_scale document") from None
+        if not set(energy_scale) <= set(names) or any(
+                a.shape != (n_feat,) or not np.all(np.isfinite(a) & (a > 0))
+                for a in energy_scale.values()):
+            raise _refuse(p, f"calibration.json: expected positive ({n_feat},) factors of "
+                          "the model's observers")
     network = None
     if net_arrays is not None:
         want = [f.name for f in fields(TorqueNetwork)]
@@ -446,4 +471,4 @@ def load_model(path: str | Path) -> DiagnosisModel:
     if unknown:
         raise _refuse(p, f"unknown observers {unknown}")
     observers = {n: bank[n] for n in names}
-    return DiagnosisModel(manifest, observers, classifiers, ref, network)
+    return DiagnosisModel(manifest, observers, classifiers, ref, network, energy_scale)

@@ -265,3 +265,35 @@ def test_a_noisier_torque_sensor_is_calibrated_away(mujoco_logs):
     assert np.all(cal.model.energy_scale["ANHVSO"][9:] < 0.5)
     # the level moves back; the spread (kept) stays ten times the trained one
     assert shares[0] < 0.05 and shares[1] >= 0.5, shares
+
+
+def test_a_calibrated_model_saved_classifies_as_it_did(tmp_path, mujoco_logs):
+    """``--healthy H --save-model M2``: the calibrated nominal, network and level factors
+    go into M2, and M2 loaded again classifies the log as the calibrated model did."""
+    import json
+    m2 = tmp_path / "calibrated.rfdc"
+    a, _ = _diagnose(tmp_path, mujoco_logs["act5"], "--healthy", str(mujoco_logs["healthy"]),
+                     "--save-model", str(m2))
+    loaded = load_model(m2)
+    assert loaded.manifest["calibration"]["stretch"].startswith("whole of")
+    assert set(loaded.energy_scale) == {"ANHVSO"}
+    original = load_model(MODEL)
+    assert not np.array_equal(loaded.observers["ANHVSO"].nominal.params.mass,
+                              original.observers["ANHVSO"].nominal.params.mass)
+    out = tmp_path / "again"
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["diagnose", "--load-model", str(m2), "--input",
+                     str(mujoco_logs["act5"]), "--out", str(out)]) == 0
+    b, meta = read_table(out / "predictions.parquet")
+    for k in ("class", "joint", "t_start_s", *[c for c in a if c.startswith("E_")]):
+        np.testing.assert_array_equal(a[k], np.asarray(b[k]), err_msg=k)
+    assert "energy_scale" in json.loads(meta["robofdc.predictions"])["energies"]
+
+
+def test_a_loaded_model_is_saved_only_calibrated(tmp_path, mujoco_logs):
+    out = tmp_path / "out"
+    rc, lines = _cli(["diagnose", "--load-model", str(MODEL), "--input",
+                      str(mujoco_logs["healthy"]), "--out", str(out), "--save-model",
+                      str(tmp_path / "m.rfdc")])
+    assert rc == 2 and len(lines) == 1 and lines[0].startswith("robofdc: error: --save-model")
+    assert not out.exists() and not (tmp_path / "m.rfdc").exists()

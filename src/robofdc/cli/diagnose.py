@@ -54,7 +54,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="output directory (metrics.json, table3.txt, figures, dataset; "
                    "with --load-model: predictions.parquet, predictions.csv)")
     p.add_argument("--save-model", type=Path, metavar="PATH",
-                   help="also save the trained pipeline (observers, network, SVMs) to PATH "
+                   help="also save the trained pipeline (observers, network, SVMs) to PATH; "
+                   "with --load-model and --calibrate / --healthy: the calibrated model "
                    "(docs/models-and-logs.md)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="generate the data set on Dask: a scheduler's address "
@@ -149,7 +150,7 @@ def _run_load_model(args: argparse.Namespace) -> int:
     if args.input is None:
         raise bad("--load-model", "--input LOG as well (the log to classify)",
                   str(args.load_model))
-    for flag, value in (("--config", args.config), ("--save-model", args.save_model),
+    for flag, value in (("--config", args.config),
                         ("--seed", args.seed), ("--robot", args.robot),
                         ("--model", args.model), ("--scheduler", args.scheduler)):
         if value is not None:
@@ -158,7 +159,8 @@ def _run_load_model(args: argparse.Namespace) -> int:
     observers = None if args.observer is None else [args.observer]
     summary = diagnose_log(args.load_model, args.input, args.out, observers,
                            topic=args.topic, joint_names=args.joint_names,
-                           calibrate_s=args.calibrate, healthy=args.healthy)
+                           calibrate_s=args.calibrate, healthy=args.healthy,
+                           save_model=args.save_model)
     cal = summary["calibration"]
     if cal is not None:
         before, after = cal["torque_rms_before_Nm"], cal["torque_rms_after_Nm"]
@@ -170,4 +172,6 @@ def _run_load_model(args: argparse.Namespace) -> int:
         print(f"{name}: {cells} windows")
     print(f"{summary['windows']} windows of {summary['runs']} run(s); predictions in "
           f"{args.out}")
+    if args.save_model is not None:
+        print(f"calibrated model saved to {args.save_model}")
     return 0
