@@ -67,7 +67,8 @@ import numpy as np
 from robofdc.errors import bad
 from robofdc.params import check_bool, check_int, check_real, param, set_field
 
-__all__ = ["CalibrationSettings", "Calibration", "calibrate", "stretch_energies"]
+__all__ = ["CalibrationSettings", "Calibration", "calibrate", "stretch_energies",
+           "window_energies"]
 
 
 @dataclass(frozen=True)
@@ -108,25 +109,20 @@ class CalibrationSettings:
                                    "calibrated model may call faulty")
 
     def __post_init__(self) -> None:
-        for name in ("min_s", "link_scale_std", "armature_scale_std", "viscous_scale_std",
-                     "coulomb_scale_std", "residual_std_Nm", "max_step_Nm"):
-            set_field(self, name, check_real(name, getattr(self, name), low=0.0,
-                                             low_open=True, high=1e6))
+        # name -> (low, low_open, high)
+        bounds = {"min_s": (0.0, True, 1e6), "link_scale_std": (0.0, True, 1e6),
+                  "armature_scale_std": (0.0, True, 1e6), "viscous_scale_std": (0.0, True, 1e6),
+                  "coulomb_scale_std": (0.0, True, 1e6), "residual_std_Nm": (0.0, True, 1e6),
+                  "max_step_Nm": (0.0, True, 1e6), "fit_share": (0.1, False, 0.9),
+                  "min_heldout_gain": (0.0, False, 0.99), "max_heldout_loss": (1.0, False, 1e6),
+                  "level_band_position": (1.0, False, 1e6),
+                  "level_band_torque": (1.0, False, 1e6), "max_fault_share": (0.0, False, 1.0)}
+        for name, (low, low_open, high) in bounds.items():
+            set_field(self, name, check_real(name, getattr(self, name), low=low,
+                                             low_open=low_open, high=high))
         set_field(self, "min_samples_per_direction", check_int(
             "min_samples_per_direction", self.min_samples_per_direction, low=1))
-        set_field(self, "fit_share", check_real("fit_share", self.fit_share, low=0.1,
-                                                high=0.9))
-        set_field(self, "min_heldout_gain", check_real("min_heldout_gain",
-                                                       self.min_heldout_gain, low=0.0,
-                                                       high=0.99))
-        set_field(self, "max_heldout_loss", check_real("max_heldout_loss",
-                                                       self.max_heldout_loss, low=1.0,
-                                                       high=1e6))
         set_field(self, "level", check_bool("level", self.level))
-        for name in ("level_band_position", "level_band_torque"):
-            set_field(self, name, check_real(name, getattr(self, name), low=1.0, high=1e6))
-        set_field(self, "max_fault_share", check_real("max_fault_share", self.max_fault_share,
-                                                      low=0.0, high=1.0))
 
 
 class Calibration(NamedTuple):
@@ -253,21 +249,56 @@ def _refit_nominal(nominal, stretches, dt: float, s: CalibrationSettings):
     return model, report
 
 
-def stretch_energies(model, name: str, stretches, observer=None) -> np.ndarray:
-    """Window energies of one observer over the stretches, shape (n_windows, 2 n).
+def window_energies(model, observer, y: np.ndarray, tau: np.ndarray, where: str = "run"
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """A model's windows of one recording and their energies.
 
-    Windows start every hop from the model's warm-up and end inside their stretch.
+    The observer runs over the whole recording from its first sample; windows of
+    ``model.window`` ticks start every ``model.hop`` ticks from ``model.warmup``, as in
+    training. Energies are as computed (no ``energy_scale``).
+
+    Parameters
+    ----------
+    model : robofdc.persist.DiagnosisModel
+    observer : Observer
+        One of the model's observers (or a calibrated one).
+    y, tau : ndarray of shape (n_steps, n)
+        Measured positions (rad) and torques (N*m).
+    where : str
+        Names the recording in errors.
+
+    Returns
+    -------
+    starts : ndarray of int, shape (n_windows,)
+        First tick of each window.
+    E : ndarray of shape (n_windows, 2 n)
+        Residual energies (rad^2, then (N*m)^2).
+
+    Raises
+    ------
+    robofdc.errors.ConfigError
+        For residuals or energies that are not finite (the observer diverged).
     """
     from robofdc.features import energy_at, residual_channels, window_starts
     from robofdc.sim import run_observer
+    starts = window_starts(y.shape[0], model.window, model.hop, first=model.warmup)
+    out = run_observer(observer, y[None], tau[None], model.dt)
+    ch = residual_channels(out.position_residual, out.torque_residual)
+    if not np.all(np.isfinite(ch)):
+        raise bad("--input", "a log the observer can follow",
+                  f"{where}: non-finite residuals (the observer diverged)")
+    E = energy_at(ch, np.zeros(starts.size, dtype=np.int64), starts, model.window)
+    if not np.all(np.isfinite(E)):
+        raise bad("--input", "finite residual energies", f"{where}: overflow")
+    return starts, E
+
+
+def stretch_energies(model, name: str, stretches, observer=None) -> np.ndarray:
+    """Window energies of one observer over the stretches, shape (n_windows, 2 n)
+    (:func:`window_energies` of each, concatenated)."""
     obs = observer if observer is not None else model.observers[name]
-    out = []
-    for y, tau in stretches:
-        starts = window_starts(y.shape[0], model.window, model.hop, first=model.warmup)
-        res = run_observer(obs, y[None], tau[None], model.dt)
-        ch = residual_channels(res.position_residual, res.torque_residual)
-        out.append(energy_at(ch, np.zeros(starts.size, dtype=np.int64), starts, model.window))
-    return np.concatenate(out)
+    return np.concatenate([window_energies(model, obs, y, tau, f"stretch {k}")[1]
+                           for k, (y, tau) in enumerate(stretches)])
 
 
 def calibrate(model, stretches: Sequence[tuple[np.ndarray, np.ndarray]],

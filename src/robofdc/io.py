@@ -89,3 +89,31 @@ def read_table(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, str]]
     table = pq.read_table(path)
     meta = {k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()}
     return {name: table.column(name).to_numpy() for name in table.column_names}, meta
+
+
+def table_metadata(path: str | Path, key: str) -> str | None:
+    """One metadata value of a Parquet file (``""`` if absent), or None when the file
+    cannot be read as Parquet (a truncated write, another file): how a resumed command
+    tells a complete shard of its own from anything else."""
+    try:
+        meta = pq.read_metadata(path).metadata or {}
+    except Exception:  # noqa: BLE001 - any unreadable file is no table
+        return None
+    return meta.get(key.encode(), b"").decode()
+
+
+def remove_temporaries(directory: str | Path) -> int:
+    """Remove the temporaries of interrupted writes (``OutputSet``'s and the campaign's
+    ``.NAME.*.tmp*``) in ``directory``; returns how many."""
+    d = Path(directory)
+    n = 0
+    if not d.is_dir():
+        return 0
+    for p in d.iterdir():
+        if p.name.startswith(".") and ".tmp" in p.name and p.is_file():
+            try:
+                p.unlink()
+                n += 1
+            except FileNotFoundError:
+                pass
+    return n

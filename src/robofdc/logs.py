@@ -265,8 +265,8 @@ def validate_log(cols: Mapping[str, np.ndarray], *, n_joints: int, dt: float,
     return out
 
 
-def classify_runs(model, runs: Sequence[RecordedRun], observers: Sequence[str] | None = None
-                  ) -> dict[str, np.ndarray]:
+def classify_runs(model, runs: Sequence[RecordedRun], observers: Sequence[str] | None = None,
+                  *, stretch_s: float = 0.0) -> dict[str, np.ndarray]:
     """Predicted class and joint of every window of every run.
 
     Parameters
@@ -276,6 +276,8 @@ def classify_runs(model, runs: Sequence[RecordedRun], observers: Sequence[str] |
         Validated by :func:`validate_log`.
     observers : sequence of str, optional
         Observers whose classifiers predict; default the model's ``default_observer``.
+    stretch_s : float
+        Length of each run's calibration stretch, s (``--calibrate``; 0: none).
 
     Returns
     -------
@@ -283,10 +285,12 @@ def classify_runs(model, runs: Sequence[RecordedRun], observers: Sequence[str] |
         One row per (run, observer, window): ``run``, ``observer``, ``window`` (index
         in the run), ``t_start_s``, ``t_end_s`` (s; the window is
         ``[t_start_s, t_end_s)``), ``class_index``, ``class``, ``joint`` (1..n, 0 for
-        normal) and the ``2 n`` energies (``E_pos1`` .. ``E_taun``; rad^2, (N*m)^2).
+        normal), ``calibration`` (the window starts inside its run's calibration
+        stretch) and the ``2 n`` energies (``E_pos1`` .. ``E_taun``; rad^2, (N*m)^2;
+        times the model's ``energy_scale`` when it is calibrated).
     """
-    from robofdc.features import energy_at, feature_names, residual_channels, window_starts
-    from robofdc.sim import run_observer
+    from robofdc.calibration import window_energies
+    from robofdc.features import feature_names
     names = list(observers) if observers else [model.manifest["default_observer"]]
     for n in names:
         if n not in model.classifiers:
@@ -295,20 +299,11 @@ def classify_runs(model, runs: Sequence[RecordedRun], observers: Sequence[str] |
     nj = model.n_joints
     parts: dict[str, list] = {k: [] for k in ("run", "observer", "window", "t_start_s",
                                               "t_end_s", "class_index", "class", "joint",
-                                              "E")}
+                                              "calibration", "E")}
     for rec in runs:
-        y = rec.position[None]
-        tau = rec.torque[None]
-        starts = window_starts(y.shape[1], model.window, model.hop, first=model.warmup)
         for name in names:
-            out = run_observer(model.observers[name], y, tau, model.dt)
-            ch = residual_channels(out.position_residual, out.torque_residual)
-            if not np.all(np.isfinite(ch)):
-                raise bad("--input", f"a log the {name} observer can follow",
-                          f"run {rec.run}: non-finite residuals (the observer diverged)")
-            E = energy_at(ch, np.zeros(starts.size, dtype=np.int64), starts, model.window)
-            if not np.all(np.isfinite(E)):
-                raise bad("--input", "finite residual energies", f"run {rec.run}: overflow")
+            starts, E = window_energies(model, model.observers[name], rec.position,
+                                        rec.torque, f"run {rec.run} ({name})")
             if model.energy_scale and name in model.energy_scale:  # a calibrated model
                 E = E * model.energy_scale[name]
             cls = np.asarray(model.classifiers[name].predict(E), dtype=np.int64)
@@ -324,6 +319,7 @@ def classify_runs(model, runs: Sequence[RecordedRun], observers: Sequence[str] |
             parts["class_index"].append(cls.astype(np.int8))
             parts["class"].append(classes[cls].astype(object))
             parts["joint"].append(joint.astype(np.int8))
+            parts["calibration"].append(rec.t[starts] < rec.t[0] + stretch_s - 1e-9)
             parts["E"].append(E)
     cols = {k: np.concatenate(v) for k, v in parts.items() if k != "E"}
     E = np.concatenate(parts["E"])
@@ -436,12 +432,7 @@ def diagnose_log(model_path: str | Path, log_path: str | Path, out_dir: str | Pa
                        "input": str(log_path if healthy is None else healthy),
                        "model": str(model_path), **cal.report}
         model = replace(cal.model, manifest={**cal.model.manifest, "calibration": calibration})
-    pred = classify_runs(model, runs, names)
-    until = {r.run: r.t[0] + (calibrate_s or 0.0) - 1e-9 for r in runs}
-    pred["calibration"] = np.asarray([ts < until[r] for r, ts in
-                                      zip(pred["run"].tolist(), pred["t_start_s"].tolist())],
-                                     dtype=bool) if calibrate_s is not None else \
-        np.zeros(pred["run"].size, dtype=bool)
+    pred = classify_runs(model, runs, names, stretch_s=calibrate_s or 0.0)
     scored = ~pred["calibration"]
     counts = {n: {c: int(np.sum(scored & (pred["observer"] == n) & (pred["class"] == c)))
                   for c in model.classes} for n in names}

@@ -40,6 +40,7 @@ from robofdc.campaign.tasks import SETUP, SHARDS, prepare_setup, run_point, shar
 from robofdc.cluster import dask_client
 from robofdc.config import as_dict
 from robofdc.errors import ConfigError, bad
+from robofdc.io import remove_temporaries, table_metadata
 from robofdc.params import check_int
 
 MANIFEST = "campaign.json"
@@ -87,29 +88,12 @@ def _write_manifest(campaign: Campaign, out: Path) -> None:
 
 def clean_temporaries(out_dir: str | Path) -> int:
     """Remove temporary files of interrupted writes; returns how many."""
-    n = 0
-    for sub in ("", SHARDS, SETUP):
-        d = Path(out_dir) / sub
-        if not d.is_dir():
-            continue
-        for p in d.iterdir():
-            if p.name.startswith(".") and ".tmp" in p.name and p.is_file():
-                try:
-                    p.unlink()
-                    n += 1
-                except FileNotFoundError:
-                    pass
-    return n
+    return sum(remove_temporaries(Path(out_dir) / sub) for sub in ("", SHARDS, SETUP))
 
 
 def shard_ok(path: Path, design_hash: str) -> bool:
     """Whether ``path`` is a complete, readable shard of this design."""
-    import pyarrow.parquet as pq
-    try:
-        meta = pq.read_metadata(path).metadata or {}
-    except Exception:  # noqa: BLE001 - any unreadable file is not a shard
-        return False
-    return meta.get(b"robofdc.design_hash", b"").decode() == design_hash
+    return table_metadata(path, "robofdc.design_hash") == design_hash
 
 
 def missing_points(campaign: Campaign, out_dir: str | Path) -> tuple[list[int], int]:

@@ -90,7 +90,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from robofdc.cluster import local_workers
     from robofdc.config import load_scenario
     from robofdc.errors import bad
     from robofdc.diagnosis import (SPLITS, check_kernels, check_references, check_samples,
@@ -112,8 +111,6 @@ def run(args: argparse.Namespace) -> int:
         check_kernels("--kernel", args.kernel)
     split = check_choice("--split", args.split, SPLITS)
     samples = check_samples(args.samples)
-    if args.scheduler is not None:
-        local_workers(args.scheduler)
     if args.out.exists() and not args.out.is_dir():
         raise bad("--out", "a directory", str(args.out))
     overrides = {"simulation": {"seed": args.seed}, "robot": robot_overrides(args),

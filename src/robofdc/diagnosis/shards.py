@@ -36,7 +36,8 @@ from robofdc.diagnosis.settings import DiagnosisSettings
 from robofdc.errors import ConfigError
 from robofdc.faults import CLASSES
 from robofdc.features import energy_at, residual_channels
-from robofdc.io import atomic_outputs, read_table, write_table
+from robofdc.io import (atomic_outputs, read_table, remove_temporaries, table_metadata,
+                        write_table)
 from robofdc.scenario import Scenario
 from robofdc.seeds import sub_seed
 from robofdc.trajectory import ReferenceBatch
@@ -350,12 +351,7 @@ def read_shard(out_dir: str | Path, job: ChunkJob, shared: ChunkShared) -> Chunk
 
 def _key_of(path: Path) -> str | None:
     """The shard key stored in ``path``, or None when it cannot be read."""
-    import pyarrow.parquet as pq
-    try:
-        meta = pq.read_metadata(path).metadata or {}
-    except Exception:  # noqa: BLE001 - any unreadable file is no shard
-        return None
-    return meta.get(b"robofdc.shard_key", b"").decode()
+    return table_metadata(path, "robofdc.shard_key")
 
 
 def present_shards(out_dir: str | Path, keys: Mapping[int, str]) -> set[int]:
@@ -369,12 +365,10 @@ def present_shards(out_dir: str | Path, keys: Mapping[int, str]) -> set[int]:
     d = Path(out_dir) / SHARDS
     if not d.is_dir():
         return set()
+    remove_temporaries(d)
     valid = set(keys.values())
     present = set()
     for p in sorted(d.iterdir()):
-        if p.name.startswith(".") and ".tmp" in p.name and p.is_file():
-            p.unlink(missing_ok=True)
-            continue
         if not (p.name.startswith("chunk-") or p.name == EXAMPLES) or p.suffix != ".parquet":
             continue
         key = _key_of(p)
