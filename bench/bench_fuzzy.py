@@ -6,7 +6,9 @@ Times, per evaluation (median over repeats, compilation excluded):
   new input pair (as a control loop would call it), a few evaluations only;
 * ``evaluate_scalar`` called from an ``njit`` loop (no Python dispatch), the way
   observer and controller kernels call it;
-* ``evaluate_batch`` on 6000 input pairs (1000 robots x 6 joints).
+* ``evaluate_batch`` on 6000 input pairs (1000 robots x 6 joints);
+* the scalar loop with the centroid summed over the output grid (``ordered`` forced
+  to 0), the baseline of the prefix-sum path (``fuzzy_<table>_prefix_speedup``).
 
 Run ``python bench/bench_fuzzy.py`` (or ``bench/run.py --only bench_fuzzy``);
 ``run(report, quick=False)`` prints the figures and adds them to ``report``. The
@@ -65,10 +67,11 @@ def time_skfuzzy(system: FuzzySystem, n: int = N_SKFUZZY, seed: int = SEED) -> f
 
 
 def time_engine(
-    system: FuzzySystem, n: int = N_BATCH, repeats: int = N_REPEATS, seed: int = SEED
+    system: FuzzySystem, n: int = N_BATCH, repeats: int = N_REPEATS, seed: int = SEED, fz=None
 ) -> tuple[float, float]:
-    """Median seconds per evaluation: (scalar from an njit loop, batch call)."""
-    fz = system.compiled()
+    """Median seconds per evaluation: (scalar from an njit loop, batch call); ``fz``
+    overrides the system's compiled arrays."""
+    fz = system.compiled() if fz is None else fz
     e, e_dot = _inputs(system, n, np.random.default_rng(seed))
     out = np.empty(n)
     _scalar_loop(fz, e, e_dot)  # compile
@@ -126,6 +129,14 @@ def run(report: dict, quick: bool = False) -> dict:
         report[f"fuzzy_{name}_eval_s"] = t_scalar
         report[f"fuzzy_{name}_batch_eval_s"] = t_batch
         report[f"fuzzy_{name}_speedup"] = speedup
+        # the same engine summing the centroid over the grid (the path of systems
+        # whose sets are not ordered): the prefix-sum path's baseline
+        grid = system.compiled()._replace(ordered=np.array([0], dtype=np.int64))
+        t_grid, _ = time_engine(system, repeats=repeats, fz=grid)
+        report[f"fuzzy_{name}_grid_eval_s"] = t_grid
+        report[f"fuzzy_{name}_prefix_speedup"] = t_grid / t_scalar
+        print(f"  {name:<8}centroid over the grid {t_grid * 1e6:.3f} us: prefix sums "
+              f"{t_grid / t_scalar:.2f}x faster")
         sk_txt = f"{t_sk * 1e3:>10.2f}ms" if t_sk else f"{'-':>12}"
         x_txt = f"{speedup:>12.0f}{t_sk / t_batch:>12.0f}" if t_sk else f"{'-':>12}{'-':>12}"
         print(f"  {name:<8}{sk_txt}{t_scalar * 1e6:>12.3f}us{t_batch * 1e6:>10.3f}us{x_txt}")

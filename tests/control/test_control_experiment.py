@@ -127,9 +127,12 @@ def test_disturbance_adaptation_rejects_the_actuator_fault_better_than_mfbvsc():
     assert max(m["AMFBVSC"]["max_abs_torque_Nm"]) < max(m["MFBVSC"]["max_abs_torque_Nm"]) + 20.0
 
 
-def test_printed_adaptation_reproduces_the_former_amfbvsc_bit_for_bit():
+def test_printed_adaptation_reproduces_the_former_amfbvsc():
     # adaptation = "printed" is the former AMFBVSC (d_f scales mu1, mu2 of v3'): its
-    # metrics on this short run, written as exact binary floats, as that code gave them
+    # metrics on this short run, written as exact binary floats, as that code gave them.
+    # Equal to 1e-7 relative, not bit for bit: the fuzzy engine's centroid sums have
+    # since been regrouped (prefix sums, robofdc.fuzzy.envelope), which moves the
+    # rounding (measured: 7e-9 relative); a change of the law moves them by percent
     from robofdc.control.gains import ControlSettings
     res = run_control_experiment(_short(), ControlSettings(adaptation="printed"),
                                  controllers=["AMFBVSC"], faults=["actuator"], duration=0.8,
@@ -144,4 +147,5 @@ def test_printed_adaptation_reproduces_the_former_amfbvsc_bit_for_bit():
                               "0x1.e38cadab677f2p+3"],
     }
     for key, values in former.items():
-        assert m[key][:3] == [float.fromhex(v) for v in values], key
+        np.testing.assert_allclose(m[key][:3], [float.fromhex(v) for v in values], rtol=1e-7,
+                                   atol=0, err_msg=key)

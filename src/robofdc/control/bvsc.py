@@ -44,7 +44,8 @@ from robofdc import dynamics as dyn
 from robofdc.control.gains import (AdaptiveGains, BacksteppingGains, FuzzyPIDGains,
                                    ObserverFeedbackGains)
 from robofdc.errors import bad
-from robofdc.fuzzy import evaluate_scalar, table2_pd
+from robofdc.fuzzy import table2_pd
+from robofdc.fuzzy.engine import evaluate_into, fuzzy_scratch
 # the observers' single-robot step (one kernel for VSO..ANHVSO), for RealTimeLoop
 from robofdc.observers.base import _advance as _observer_advance
 from robofdc.robots import RobotModel
@@ -150,6 +151,8 @@ def bvsc_core(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr,
     vel = np.empty(n)
     acc = np.empty(n)
     extra = np.empty(n)
+    pd_f, pd_w = fuzzy_scratch(fz_pd)
+    ad_f, ad_w = fuzzy_scratch(fz_ad)
     # a sensor jump on any joint: the observer re-converges onto the shifted
     # measurement and its fault estimate (M_nom Delta, coupled through M) carries a
     # transient that is no torque; the compensation is frozen for G_HOLD ticks
@@ -178,7 +181,7 @@ def bvsc_core(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr,
         mu1 = g[G_MU1]
         mu2 = g[G_MU2]
         if flags[F_ADAPT] == ADAPT_PRINTED:
-            df = evaluate_scalar(fz_ad, e / g[G_AD_E], ed / g[G_AD_DE])
+            df = evaluate_into(fz_ad, e / g[G_AD_E], ed / g[G_AD_DE], ad_f, ad_w)
             mu1 *= df
             mu2 *= df
         v1 = S1
@@ -193,7 +196,7 @@ def bvsc_core(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr,
         uf = 0.0
         upi = u_pi[i]
         if flags[F_FUZZY] != 0:
-            upd = g[G_U] * evaluate_scalar(fz_pd, g[G_E] * e, g[G_DE] * ed)
+            upd = g[G_U] * evaluate_into(fz_pd, g[G_E] * e, g[G_DE] * ed, pd_f, pd_w)
             upi = upi + dt * g[G_KI] * upd
             lim = g[G_PILIM]
             upi = min(max(upi, -lim), lim)
@@ -213,7 +216,7 @@ def bvsc_core(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr,
         acc[i] = qddr[i] + an
         if flags[F_ADAPT] == ADAPT_DISTURBANCE:
             # where the fault torque enters: v2' = v3 - zeta2 v2 - v1 + k2 (d + r)
-            dfd = evaluate_scalar(fz_ad, v2 / g[G_AD_VS], dv2 / g[G_AD_VDS])
+            dfd = evaluate_into(fz_ad, v2 / g[G_AD_VS], dv2 / g[G_AD_VDS], ad_f, ad_w)
             acc[i] += adaptive_switching(v2, dfd, g[G_AD_MU], g[G_AD_PHI])
         extra[i] = uf
         o_y_prev[i] = y[i]

@@ -25,13 +25,18 @@ set gives when the vertices are on its input grid. For Gaussian input sets the
 closed form is used, while scikit-fuzzy interpolates the sampled set; the two agree
 exactly only at its grid points.
 
-The cost is that of one pass over the output grid per active output set, plus
-``O(log n_points)`` per crossing: 0.6-0.9 us per evaluation for ``n_points = 1001``
-on an idle core, against about 20 ms for scikit-fuzzy (``bench/bench_fuzzy.py``).
-A call of :func:`evaluate_scalar` from another kernel costs about 0.2 us of that
-(numba reference-counts the tuple's arrays and allocates the scratch buffer);
-:func:`evaluate_batch` pays it once per batch. Both release the GIL and hold no
-shared state, so threads may call them concurrently.
+The sums of step 4 come from prefix sums of the sampled output sets when the sets are
+ordered (evenly spaced triangles, equal-width Gaussians: the paper's two tables),
+in ``O(n_out log n_points)`` (:mod:`robofdc.fuzzy.envelope`); otherwise from one pass
+over the output grid per active set. The two agree to rounding (2e-15 of the range
+measured, ``tests/fuzzy/test_fuzzy_envelope.py``). ``bench/bench_fuzzy.py`` times both
+and scikit-fuzzy (about 30 ms per evaluation) in one run: for Table 1 at 1001 points
+the prefix sums are about 4x faster than the grid pass, for Table 2 about 1.3x.
+:func:`evaluate_scalar` allocates its scratch and, called from another kernel,
+reference-counts the system's arrays on every call; kernels that evaluate a system
+once per joint allocate the scratch once (:func:`fuzzy_scratch`) and call the inlined
+:func:`evaluate_into`. No function holds shared state, all release the GIL, so threads
+may call them concurrently.
 
 Conventions
 -----------
@@ -69,13 +74,16 @@ import numba
 import numpy as np
 
 from robofdc.errors import bad
+from robofdc.fuzzy.envelope import envelope_sums, grid_value
 
 __all__ = [
     "SHAPE_CODES",
     "CompiledFuzzy",
     "evaluate",
     "evaluate_batch",
+    "evaluate_into",
     "evaluate_scalar",
+    "fuzzy_scratch",
     "membership",
     "sample_membership",
 ]
@@ -123,6 +131,14 @@ class CompiledFuzzy(NamedTuple):
         First and last index where ``out_mf[k] > 0``.
     out_peak : ndarray of shape (n_out,), int64
         Index of the first maximum of ``out_mf[k]``.
+    out_c0, out_c1 : ndarray of shape (n_out, n_points + 1), float64
+        Prefix sums of ``out_mf[k]`` and ``out_x * out_mf[k]``
+        (:func:`robofdc.fuzzy.envelope.prefix_tables`).
+    out_cx : ndarray of shape (n_points + 1,), float64
+        Prefix sums of ``out_x``.
+    ordered : ndarray of shape (1,), int64
+        1 if the output sets are ordered, so that the centroid sums come from the
+        prefix sums (:mod:`robofdc.fuzzy.envelope`); 0: summed over the grid.
     """
 
     e_range: np.ndarray
@@ -138,6 +154,10 @@ class CompiledFuzzy(NamedTuple):
     out_first: np.ndarray
     out_last: np.ndarray
     out_peak: np.ndarray
+    out_c0: np.ndarray
+    out_c1: np.ndarray
+    out_cx: np.ndarray
+    ordered: np.ndarray
 
     @property
     def n_points(self) -> int:
@@ -352,16 +372,20 @@ def _add_crossing(
     return n + 1
 
 
-@numba.njit(cache=True, nogil=True)
-def _evaluate_into(
+@numba.njit(cache=True, nogil=True, inline="always")
+def evaluate_into(
     fz: CompiledFuzzy, e: float, de: float, f: np.ndarray, work: np.ndarray
 ) -> float:
-    """Core of :func:`evaluate_scalar` over caller-provided scratch buffers.
+    """:func:`evaluate_scalar` over caller-provided scratch (from :func:`fuzzy_scratch`).
 
-    ``f`` has ``n_points`` float64 entries (the aggregated set on the grid), ``work``
-    at least :func:`_work_size`. Small scratch is indexed through offsets in ``work``;
-    slices are taken only around the long grid loops (a view costs reference
-    counting, negligible there).
+    For kernels that evaluate a system many times per call (one per joint): the
+    scratch is allocated once, and the body is inlined into the caller, which saves
+    the reference counting of the system's arrays on every call.
+
+    ``f`` holds the aggregated set on the grid (``n_points`` float64 entries; one for
+    ordered systems, which do not use it), ``work`` at least :func:`_work_size`.
+    Small scratch is indexed through offsets in ``work``; slices are taken only around
+    the long grid loops (a view costs reference counting, negligible there).
     """
     if e != e or de != de:
         return np.nan
@@ -372,25 +396,33 @@ def _evaluate_into(
     n_out, n_pts = fz.out_mf.shape
     x = fz.out_x
     mf = fz.out_mf
-    # work = [mu_de (n_de) | act (n_out) | crossings (2 * 2 * n_out)]
+    # work = [mu_de: (index, degree) of the e_dot sets that fire (2 n_de) | act (n_out)
+    #         | crossings (2 * 2 * n_out) | cuts (2 * n_out) | indices of active sets (n_out)]
     o_mu = 0
-    o_act = o_mu + n_de
+    o_act = o_mu + 2 * n_de
     o_cross = o_act + n_out
+    o_cut = o_cross + 4 * n_out
+    o_on = o_cut + 2 * n_out
 
-    # Rules: AND = min, accumulation = max.
+    # Rules: AND = min, accumulation = max, over the sets the inputs touch.
+    n_j = 0
     for j in range(n_de):
-        work[o_mu + j] = membership(fz.e_dot_kind, fz.e_dot_params, j, de)
+        mj = membership(fz.e_dot_kind, fz.e_dot_params, j, de)
+        if mj > 0.0:
+            work[o_mu + 2 * n_j] = j
+            work[o_mu + 2 * n_j + 1] = mj
+            n_j += 1
     for k in range(n_out):
         work[o_act + k] = 0.0
     for i in range(n_e):
         mi = membership(fz.e_kind, fz.e_params, i, e)
         if mi <= 0.0:
             continue
-        for j in range(n_de):
-            k = fz.rules[i, j]
-            mj = work[o_mu + j]
-            if k < 0 or mj <= 0.0:
+        for c in range(n_j):
+            k = fz.rules[i, int(work[o_mu + 2 * c])]
+            if k < 0:
                 continue
+            mj = work[o_mu + 2 * c + 1]
             w = mi if mi < mj else mj
             if w > work[o_act + k]:
                 work[o_act + k] = w
@@ -398,39 +430,62 @@ def _evaluate_into(
     # Grid range touched by the active sets, one point of margin for the feet.
     lo = n_pts
     hi = -1
+    n_on = 0
     for k in range(n_out):
         if work[o_act + k] > 0.0:
             lo = min(lo, fz.out_first[k])
             hi = max(hi, fz.out_last[k])
+            work[o_on + n_on] = k
+            n_on += 1
     if hi < 0:
         return 0.5 * (fz.out_range[0] + fz.out_range[1])
     lo = max(lo - 1, 0)
     hi = min(hi + 1, n_pts - 1)
 
-    # Implication = min (clip), aggregation = max, on the grid.
-    f[lo : hi + 1] = 0.0
-    for k in range(n_out):
+    # Implication = min (clip), aggregation = max; the centroid of the piecewise-linear
+    # curve through the grid points, from the sums S0 = sum f, S1 = sum x f.
+    # work[o_cut + 2k : + 2] = the flat part [a, b] of clipped set k (mf >= w)
+    ordered = fz.ordered[0] == 1
+    for c in range(n_on):
+        k = int(work[o_on + c])
         w = work[o_act + k]
-        if w > 0.0:
-            p0 = fz.out_first[k]
-            p1 = fz.out_last[k] + 1
-            _clip_max(mf[k, p0:p1], w, f[p0:p1])
-
-    # Centroid of the piecewise-linear curve through the grid points.
-    area, moment = _grid_integrals(x[lo : hi + 1], f[lo : hi + 1])
+        pk = fz.out_peak[k]
+        if mf[k, pk] >= w:
+            work[o_cut + 2 * k] = _first_at_least(mf, k, pk, w)
+            work[o_cut + 2 * k + 1] = _last_at_least(mf, k, pk, w)
+        else:
+            work[o_cut + 2 * k] = pk + 1
+            work[o_cut + 2 * k + 1] = pk
+    if ordered:
+        s0, s1 = envelope_sums(mf, fz.out_first, fz.out_last, fz.out_peak, fz.out_c0,
+                               fz.out_c1, fz.out_cx, work, o_act, o_cut, o_on, n_on, lo, hi)
+        f_lo = grid_value(mf, work, o_act, o_on, n_on, lo)
+        f_hi = grid_value(mf, work, o_act, o_on, n_on, hi)
+        h = (x[hi] - x[lo]) / (hi - lo)
+        area = h * (s0 - 0.5 * (f_lo + f_hi))
+        moment = h * (s1 - 0.5 * (x[lo] * f_lo + x[hi] * f_hi) + h * (f_lo - f_hi) / 6.0)
+    else:
+        f[lo : hi + 1] = 0.0
+        for k in range(n_out):
+            w = work[o_act + k]
+            if w > 0.0:
+                p0 = fz.out_first[k]
+                p1 = fz.out_last[k] + 1
+                _clip_max(mf[k, p0:p1], w, f[p0:p1])
+        area, moment = _grid_integrals(x[lo : hi + 1], f[lo : hi + 1])
 
     # scikit-fuzzy also inserts, for every clipped set, the points where its sampled
     # curve crosses the clipping level; re-integrate the segments that contain them.
     n_cross = 0
-    for k in range(n_out):
+    for c in range(n_on):
+        k = int(work[o_on + c])
         w = work[o_act + k]
-        pk = fz.out_peak[k]
-        if w <= 0.0 or mf[k, pk] < w:
-            continue  # inactive, or never reaches the cut: no new point
-        p1 = _first_at_least(mf, k, pk, w)
+        if mf[k, fz.out_peak[k]] < w:
+            continue  # never reaches the cut: no new point
+        p1 = int(work[o_cut + 2 * k])
         if p1 > 0:
             n_cross = _add_crossing(fz, work, o_cross, n_cross, k, p1 - 1, w)
-        p2 = _last_at_least(mf, k, pk, w)
+        p2 = int(work[o_cut + 2 * k + 1])
         if p2 < n_pts - 1:
             n_cross = _add_crossing(fz, work, o_cross, n_cross, k, p2, w)
     # Sort the (segment, x) pairs; insertion sort, n_cross <= 2 * n_out.
@@ -450,11 +505,13 @@ def _evaluate_into(
     c = 0
     while c < n_cross:
         s = int(work[o_cross + 2 * c])
-        a_s, m_s = _segment(x[s], x[s + 1], f[s], f[s + 1])
+        f_s = grid_value(mf, work, o_act, o_on, n_on, s) if ordered else f[s]
+        f_s1 = grid_value(mf, work, o_act, o_on, n_on, s + 1) if ordered else f[s + 1]
+        a_s, m_s = _segment(x[s], x[s + 1], f_s, f_s1)
         area -= a_s
         moment -= m_s
         x_prev = x[s]
-        y_prev = f[s]
+        y_prev = f_s
         while c < n_cross and int(work[o_cross + 2 * c]) == s:
             xc = work[o_cross + 2 * c + 1]
             c += 1
@@ -466,7 +523,7 @@ def _evaluate_into(
             moment += m_s
             x_prev = xc
             y_prev = yc
-        a_s, m_s = _segment(x_prev, x[s + 1], y_prev, f[s + 1])
+        a_s, m_s = _segment(x_prev, x[s + 1], y_prev, f_s1)
         area += a_s
         moment += m_s
 
@@ -477,7 +534,13 @@ def _evaluate_into(
 
 @numba.njit(cache=True, nogil=True)
 def _work_size(fz: CompiledFuzzy) -> int:
-    return fz.rules.shape[1] + 5 * fz.out_mf.shape[0]
+    return 2 * fz.rules.shape[1] + 8 * fz.out_mf.shape[0]
+
+
+@numba.njit(cache=True, nogil=True)
+def fuzzy_scratch(fz: CompiledFuzzy) -> tuple[np.ndarray, np.ndarray]:
+    """The scratch ``(f, work)`` that :func:`evaluate_into` needs for ``fz``."""
+    return np.empty(1 if fz.ordered[0] == 1 else fz.out_x.shape[0]), np.empty(_work_size(fz))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -502,9 +565,8 @@ def evaluate_scalar(fz: CompiledFuzzy, e: float, e_dot: float) -> float:
         Centroid of the aggregated output set, in the output's unit; the midpoint of
         ``fz.out_range`` if no rule fires, NaN if an input is NaN.
     """
-    f = np.empty(fz.out_x.shape[0])
-    work = np.empty(_work_size(fz))
-    return _evaluate_into(fz, e, e_dot, f, work)
+    f, work = fuzzy_scratch(fz)
+    return evaluate_into(fz, e, e_dot, f, work)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -520,10 +582,9 @@ def evaluate_batch(fz: CompiledFuzzy, e: np.ndarray, e_dot: np.ndarray, out: np.
     out : ndarray of shape (n,), float64
         Written with the outputs; may be one of the inputs.
     """
-    f = np.empty(fz.out_x.shape[0])
-    work = np.empty(_work_size(fz))
+    f, work = fuzzy_scratch(fz)
     for n in range(e.shape[0]):
-        out[n] = _evaluate_into(fz, e[n], e_dot[n], f, work)
+        out[n] = evaluate_into(fz, e[n], e_dot[n], f, work)
 
 
 # --------------------------------------------------------------------------------------

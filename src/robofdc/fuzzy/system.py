@@ -20,6 +20,7 @@ import numpy as np
 
 from robofdc.errors import bad
 from robofdc.fuzzy.engine import SHAPE_CODES, CompiledFuzzy, sample_membership
+from robofdc.fuzzy.envelope import prefix_tables
 
 __all__ = [
     "FuzzySet",
@@ -272,6 +273,7 @@ class FuzzySystem:
             first,
             last,
             peak,
+            *prefix_tables(x, mf, peak),
         )
         for a in arrays:
             a.setflags(write=False)

@@ -46,7 +46,8 @@ import numpy as np
 
 from robofdc import dynamics as dyn
 from robofdc.errors import bad
-from robofdc.fuzzy import evaluate_scalar, table1_anhvso
+from robofdc.fuzzy import table1_anhvso
+from robofdc.fuzzy.engine import evaluate_into, fuzzy_scratch
 from robofdc.observers.gains import ObserverGains
 from robofdc.observers.network import TorqueNetwork, network_torque
 from robofdc.sim.interfaces import ObserverOutput
@@ -212,8 +213,9 @@ def _advance(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th, w
     if use_fz:  # Eq. 18-20: Upsilon from the scaled residual and its rate (Table 1)
         ke = gv[_G_KE]
         ked = gv[_G_KED]
+        ff, fw = fuzzy_scratch(fz)
         for i in range(n):
-            up[i] = evaluate_scalar(fz, ke * w[i], ked * (w[i] - wp[i]) / dt)
+            up[i] = evaluate_into(fz, ke * w[i], ked * (w[i] - wp[i]) / dt, ff, fw)
             wp[i] = w[i]
     if use_nn:
         network_torque(net[0], net[1], net[2], net[3], net[4], net[5], net[6], net[7],
