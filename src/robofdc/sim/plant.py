@@ -150,13 +150,18 @@ def plant_step_batch(p, fr, q, qd, tau, actuator, onset, t, dt, substeps, q_out,
 
 
 @nb.njit(cache=True, nogil=True)
+def measure_row(q, sensor, onset, t, noise, y_out, r):
+    """Row ``r`` of :func:`measure_batch` (the compiled loop's per-robot measurement)."""
+    on = t >= onset[r]
+    for i in range(q.shape[1]):
+        y_out[r, i] = q[r, i] + (sensor[r, i] if on else 0.0) + noise[r, i]
+
+
+@nb.njit(cache=True, nogil=True)
 def measure_batch(q, sensor, onset, t, noise, y_out):
     """Measured position ``y = q + sensor fault (t >= onset) + noise``, shape (N, n), rad."""
-    N, n = q.shape
-    for r in range(N):
-        on = t >= onset[r]
-        for i in range(n):
-            y_out[r, i] = q[r, i] + (sensor[r, i] if on else 0.0) + noise[r, i]
+    for r in range(q.shape[0]):
+        measure_row(q, sensor, onset, t, noise, y_out, r)
 
 
 class NoiseStream:
@@ -198,9 +203,28 @@ class NoiseStream:
         if self._zero:
             return self._buf[:, 0]
         if self._pos == self._chunk:
-            for r, rng in enumerate(self._rngs):
-                self._buf[r] = rng.standard_normal((self._chunk, self._n)) * self._std
-            self._pos = 0
+            self._refill()
         out = self._buf[:, self._pos]
         self._pos += 1
+        return out
+
+    def _refill(self) -> None:
+        for r, rng in enumerate(self._rngs):
+            self._buf[r] = rng.standard_normal((self._chunk, self._n)) * self._std
+        self._pos = 0
+
+    def take(self, steps: int) -> np.ndarray:
+        """Noise of the next ``steps`` steps, shape (steps, n_runs, n_joints): what as many
+        calls of :meth:`next` would return, stacked."""
+        out = np.zeros((steps, self._buf.shape[0], self._n))
+        if self._zero:
+            return out
+        done = 0
+        while done < steps:
+            if self._pos == self._chunk:
+                self._refill()
+            m = min(steps - done, self._chunk - self._pos)
+            out[done:done + m] = self._buf[:, self._pos:self._pos + m].transpose(1, 0, 2)
+            self._pos += m
+            done += m
         return out
