@@ -48,7 +48,7 @@ from robofdc.fuzzy import evaluate_scalar, table2_pd
 # the observers' single-robot step (one kernel for VSO..ANHVSO), for RealTimeLoop
 from robofdc.observers.base import _advance as _observer_advance
 from robofdc.robots import RobotModel
-from robofdc.sim.interfaces import ObserverOutput
+from robofdc.sim.interfaces import CompiledController, ObserverOutput
 from robofdc.sim.plant import use_parallel
 from robofdc.trajectory import Reference
 
@@ -255,6 +255,22 @@ def bvsc_serial(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr,
                   o_upi[r], o_thf[r], o_ths[r], o_off[r], o_hold[r], tau[r])
 
 
+@nb.njit(cache=True, nogil=True)
+def bvsc_tick(prm, s, r, y, est, qr, qdr, qddr, tau):
+    """:meth:`BVSC.step` of run ``r``, in place: the hook of the compiled closed loop
+    (:class:`~robofdc.sim.CompiledController`; ``prm`` from :meth:`BVSC.compiled_tick`)."""
+    p, fz_pd, fz_ad, g, flags, observer, with_network = prm
+    x2 = theta = y
+    if observer:
+        x2 = est[1]
+        theta = est[2]
+        if with_network:  # lumped_disturbance: Theta_hat + tau_nn
+            theta = est[2] + est[5]
+    bvsc_core(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr, s[0][r], s[1][r], s[2][r], s[3][r],
+              s[4][r], s[5][r], s[6][r], s[7][r], s[8][r], s[9][r], g, flags, s[0][r], s[1][r],
+              s[2][r], s[3][r], s[4][r], s[5][r], s[6][r], s[7][r], s[8][r], s[9][r], tau)
+
+
 def lumped_disturbance(est: ObserverOutput, network) -> np.ndarray:
     """The torque the nominal model misses, as the feedback observer estimates it, N*m.
 
@@ -396,6 +412,16 @@ class BVSC:
         v0 = np.ascontiguousarray(np.broadcast_to(ref0.qd, y0.shape), dtype=float)
         return BVSCState(y0.copy(), v0.copy(), v0.copy(), z, z.copy(), z.copy(), z.copy(),
                          z.copy(), z.copy(), z.copy())
+
+    def compiled_tick(self, dt: float, feedback: bool) -> CompiledController | None:
+        """:meth:`step` of one robot compiled (:class:`~robofdc.sim.CompiledController`);
+        None for a controller reading an observer in a loop without one (``step`` refuses)."""
+        if self._observer and not feedback:
+            return None
+        with_network = bool(self.flags()[F_COMP]) and getattr(self, "network", None) is not None
+        return CompiledController(bvsc_tick, (self.model.params, self._fz[0], self._fz[1],
+                                              self.gain_vector(dt), self.flags(),
+                                              self._observer, with_network))
 
     def step(self, state: BVSCState, y: np.ndarray, ref: Reference,
              est: ObserverOutput | None, dt: float) -> tuple[BVSCState, np.ndarray]:

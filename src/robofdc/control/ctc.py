@@ -18,7 +18,7 @@ import numpy as np
 
 from robofdc import dynamics as dyn
 from robofdc.robots import RobotModel
-from robofdc.sim.interfaces import ObserverOutput
+from robofdc.sim.interfaces import CompiledController, ObserverOutput
 from robofdc.sim.plant import use_parallel
 from robofdc.trajectory import Reference
 
@@ -32,18 +32,35 @@ class CTCState(NamedTuple):
 
 
 @nb.njit(cache=True)
+def _ctc_core(p, y, y_prev, v_hat, e_int, q_ref, qd_ref, qdd_ref, kp, kd, ki, alpha, dt,
+              v_out, e_out, tau_out, a):
+    # one robot, arrays of shape (n,); v_out, e_out may alias v_hat, e_int
+    for i in range(y.shape[0]):
+        raw = (y[i] - y_prev[i]) / dt
+        v = v_hat[i] + alpha * (raw - v_hat[i])
+        e = q_ref[i] - y[i]
+        ei = e_int[i] + e * dt
+        v_out[i] = v
+        e_out[i] = ei
+        a[i] = qdd_ref[i] + kd * (qd_ref[i] - v) + kp * e + ki * ei
+    dyn.inverse_dynamics(p, y, v_out, a, tau_out)
+
+
+@nb.njit(cache=True)
 def _ctc_row(p, y, y_prev, v_hat, e_int, q_ref, qd_ref, qdd_ref, kp, kd, ki, alpha, dt,
              v_out, e_out, tau_out, a, r):
-    n = y.shape[1]
-    for i in range(n):
-        raw = (y[r, i] - y_prev[r, i]) / dt
-        v = v_hat[r, i] + alpha * (raw - v_hat[r, i])
-        e = q_ref[r, i] - y[r, i]
-        ei = e_int[r, i] + e * dt
-        v_out[r, i] = v
-        e_out[r, i] = ei
-        a[r, i] = qdd_ref[r, i] + kd * (qd_ref[r, i] - v) + kp * e + ki * ei
-    dyn.inverse_dynamics(p, y[r], v_out[r], a[r], tau_out[r])
+    _ctc_core(p, y[r], y_prev[r], v_hat[r], e_int[r], q_ref[r], qd_ref[r], qdd_ref[r], kp, kd,
+              ki, alpha, dt, v_out[r], e_out[r], tau_out[r], a[r])
+
+
+@nb.njit(cache=True, nogil=True)
+def ctc_tick(prm, s, r, y, est, qr, qdr, qddr, tau):
+    """:meth:`ComputedTorquePID.step` of run ``r``, in place: the hook of the compiled
+    closed loop (:class:`~robofdc.sim.CompiledController`)."""
+    p, kp, kd, ki, alpha, dt = prm
+    _ctc_core(p, y, s.y_prev[r], s.v_hat[r], s.e_int[r], qr, qdr, qddr, kp, kd, ki, alpha, dt,
+              s.v_hat[r], s.e_int[r], tau, np.empty(y.shape[0]))
+    s.y_prev[r][:] = y
 
 
 # Two loops over one row kernel: thread dispatch costs more than it saves for a few
@@ -104,6 +121,14 @@ class ComputedTorquePID:
         y0 = np.ascontiguousarray(y0, dtype=float)
         v0 = np.ascontiguousarray(np.broadcast_to(ref0.qd, y0.shape), dtype=float)
         return CTCState(y0.copy(), v0.copy(), np.zeros_like(y0))
+
+    def compiled_tick(self, dt: float, feedback: bool) -> CompiledController:
+        """:meth:`step` of one robot compiled (:class:`~robofdc.sim.CompiledController`;
+        ``dt`` in s, ``feedback`` ignored)."""
+        w = self.bandwidth_rad_s
+        tf = 1.0 / (2.0 * np.pi * self.velocity_cutoff_hz)
+        return CompiledController(ctc_tick, (self.model.params, 3.0 * w * w, 3.0 * w, w ** 3,
+                                             dt / (tf + dt), dt))
 
     def step(self, state: CTCState, y: np.ndarray, ref: Reference,
              est: ObserverOutput | None, dt: float) -> tuple[CTCState, np.ndarray]:

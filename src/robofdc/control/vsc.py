@@ -31,7 +31,7 @@ from robofdc.control.bvsc import lowpass_alpha, lumped_disturbance
 from robofdc.control.gains import VSCGains
 from robofdc.errors import bad
 from robofdc.robots import RobotModel
-from robofdc.sim.interfaces import ObserverOutput
+from robofdc.sim.interfaces import CompiledController, ObserverOutput
 from robofdc.sim.plant import use_parallel
 from robofdc.trajectory import Reference
 
@@ -92,6 +92,18 @@ def vsc_serial(p, y, theta, use_theta, qr, qdr, qddr, y_prev, v_hat, theta_f,
                  o_thf[r], tau[r])
 
 
+@nb.njit(cache=True, nogil=True)
+def vsc_tick(prm, s, r, y, est, qr, qdr, qddr, tau):
+    """:meth:`VSC.step` of run ``r``, in place: the hook of the compiled closed loop
+    (:class:`~robofdc.sim.CompiledController`; ``prm`` from :meth:`VSC.compiled_tick`)."""
+    p, use, with_network, kp, kd, mu1, mu2, alpha_v, alpha_th, dt = prm
+    theta = y
+    if use:
+        theta = est[2] + est[5] if with_network else est[2]  # lumped_disturbance
+    vsc_core(p, y, theta, use, qr, qdr, qddr, s[0][r], s[1][r], s[2][r], kp, kd, mu1, mu2,
+             alpha_v, alpha_th, dt, s[0][r], s[1][r], s[2][r], tau)
+
+
 @dataclass(frozen=True)
 class VSC:
     """Variable-structure (sliding-mode) computed-torque controller (Eq. 41).
@@ -130,6 +142,16 @@ class VSC:
         y0 = np.ascontiguousarray(y0, dtype=float)
         v0 = np.ascontiguousarray(np.broadcast_to(ref0.qd, y0.shape), dtype=float)
         return VSCState(y0.copy(), v0.copy(), np.zeros_like(y0))
+
+    def compiled_tick(self, dt: float, feedback: bool) -> CompiledController:
+        """:meth:`step` of one robot compiled (:class:`~robofdc.sim.CompiledController`)."""
+        g = self.gains
+        w = g.bandwidth_rad_s
+        use = bool(self.compensate_fault and feedback)
+        return CompiledController(vsc_tick, (
+            self.model.params, use, self.network is not None, w * w, 2.0 * w, g.mu1_rad_s2,
+            g.mu2_rad_s2, lowpass_alpha(g.velocity_cutoff_hz, dt),
+            lowpass_alpha(self.fault_cutoff_hz, dt), dt))
 
     def step(self, state: VSCState, y: np.ndarray, ref: Reference,
              est: ObserverOutput | None, dt: float) -> tuple[VSCState, np.ndarray]:

@@ -49,7 +49,7 @@ from robofdc.errors import bad
 from robofdc.fuzzy import evaluate_scalar, table1_anhvso
 from robofdc.observers.gains import ObserverGains
 from robofdc.observers.network import TorqueNetwork, network_torque
-from robofdc.sim.interfaces import ObserverOutput
+from robofdc.sim.interfaces import CompiledObserver, ObserverOutput
 from robofdc.sim.plant import use_parallel
 
 __all__ = ["ObserverState", "SlidingObserver", "KIND_FIRST_ORDER", "KIND_HIGHER_ORDER"]
@@ -328,6 +328,21 @@ def _run_batch(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th,
                      dt, tmp)
 
 
+@nb.njit(cache=True, nogil=True)
+def _output_row(prm, s, r, y, out):  # output() of run r: the compiled loop's hook
+    for i in range(y.shape[0]):
+        out[0][i], out[1][i], out[2][i] = s.x1[r, i], s.x2[r, i], s.theta[r, i]
+        out[3][i], out[4][i], out[5][i] = y[i] - s.x1[r, i], s.r_out[r, i], s.tau_nn[r, i]
+
+
+@nb.njit(cache=True, nogil=True)
+def _step_row(prm, s, r, y, tau):  # step() of run r, in place: the compiled loop's hook
+    kind, use_nn, use_fz, gv, p, net, fz, dt = prm
+    _advance(kind, use_nn, use_fz, gv, p, net, fz, s.x1[r], s.x2[r], s.delta[r], s.z[r],
+             s.mass[r], s.r[r], s.theta[r], s.w_prev[r], s.upsilon[r], s.age[r:r + 1],
+             s.tau_nn[r], s.r_out[r], y, tau, dt, np.empty((8, y.shape[0])))
+
+
 @nb.njit(cache=True, parallel=True)
 def _mass_batch(p, q, out):
     for k in nb.prange(q.shape[0]):
@@ -453,6 +468,12 @@ class SlidingObserver:
                     self._net, self._fz, *s, np.ascontiguousarray(y, dtype=float),
                     np.ascontiguousarray(tau, dtype=float), float(dt))
         return s
+
+    def compiled_tick(self, dt: float) -> CompiledObserver:
+        """:meth:`output` and :meth:`step` compiled (:class:`~robofdc.sim.CompiledObserver`)."""
+        return CompiledObserver(_output_row, _step_row, (
+            self._kind, self._use_nn, self._uses_fuzzy, self._gv, self.nominal.params,
+            self._net, self._fz, float(dt)))
 
     def run(self, y: np.ndarray, tau: np.ndarray, dt: float) -> ObserverOutput:
         """Compiled time loop over recorded series (equals init/output/step; tested).

@@ -1,7 +1,8 @@
 """Closed-loop simulation: plant integration, measurement, plug-in interfaces, loops."""
 
-from robofdc.sim.interfaces import Controller, Observer, ObserverOutput
+from robofdc.sim.interfaces import (CompiledController, CompiledObserver, Controller, Observer,
+                                    ObserverOutput)
 from robofdc.sim.loop import SimResult, run_observer, simulate, simulate_scenario
 
-__all__ = ["Controller", "Observer", "ObserverOutput", "SimResult", "run_observer", "simulate",
+__all__ = ["CompiledController", "CompiledObserver", "Controller", "Observer", "ObserverOutput", "SimResult", "run_observer", "simulate",
            "simulate_scenario"]

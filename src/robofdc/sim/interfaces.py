@@ -13,6 +13,13 @@ Order within control tick ``k`` (see ``docs/architecture.md``)::
     ctl_state, tau_k = controller.step(ctl_state, y_k, ref_k, out_k, dt)
     obs_state       = observer.step(obs_state, y_k, tau_meas_k, dt)
     plant: q(t_k) -> q(t_k+1) under tau_k + actuator fault (zero-order hold)
+
+A controller or observer whose step is a compiled per-robot kernel may also offer it
+through one optional method, ``compiled_tick``, returning a :class:`CompiledController`
+or :class:`CompiledObserver` (or None where it has none for this loop): then
+:func:`robofdc.sim.simulate` runs the whole loop compiled
+(:mod:`robofdc.sim.compiled_loop`), with the same results bit for bit. Objects without
+it run the Python loop, tick by tick, through the protocol methods.
 """
 
 from __future__ import annotations
@@ -50,6 +57,56 @@ class ObserverOutput(NamedTuple):
     position_residual: np.ndarray
     torque_residual: np.ndarray
     model_torque: np.ndarray
+
+
+class CompiledController(NamedTuple):
+    """A controller's compiled tick, what ``controller.compiled_tick(dt, feedback)`` returns.
+
+    ``feedback`` (bool) says whether the loop has a feedback observer; ``dt`` is the
+    control period, s. The compiled loop calls, for run ``r`` at every tick::
+
+        tick(params, state, r, y, est, q_ref, qd_ref, qdd_ref, tau)
+
+    with ``state`` the batch state that ``controller.init`` returned (its arrays have
+    a leading axis ``n_runs``; ``tick`` updates row ``r`` in place, to what
+    ``controller.step`` would return), ``y`` the run's measurement, ``est`` the feedback
+    observer's output as a tuple of six rows in :class:`ObserverOutput` order (rows of
+    ``y`` when there is no feedback observer), the reference rows and ``tau`` the row to
+    write the torque into; every row of shape (n_joints,), float64.
+
+    Attributes
+    ----------
+    tick : numba dispatcher
+        The compiled function above (``numba.njit``, ``cache=True``).
+    params : tuple
+        Its first argument: everything fixed over the run (model, gains, ``dt``).
+    """
+
+    tick: Any
+    params: tuple
+
+
+class CompiledObserver(NamedTuple):
+    """An observer's compiled tick, what ``observer.compiled_tick(dt)`` returns.
+
+    For run ``r`` at every tick the compiled loop calls
+    ``output(params, state, r, y, out)``, which writes the run's
+    :class:`ObserverOutput` (what ``observer.output`` gives) into ``out``, a tuple of six
+    rows in field order, then ``step(params, state, r, y, tau)``, which advances row
+    ``r`` of the batch state of ``observer.init`` in place, as ``observer.step`` would.
+    Rows are of shape (n_joints,), float64; ``dt`` is the sample period, s.
+
+    Attributes
+    ----------
+    output, step : numba dispatcher
+        The compiled functions above (``numba.njit``, ``cache=True``).
+    params : tuple
+        Their first argument: everything fixed over the run (model, gains, ``dt``).
+    """
+
+    output: Any
+    step: Any
+    params: tuple
 
 
 @runtime_checkable
