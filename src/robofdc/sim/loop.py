@@ -12,6 +12,7 @@ import numpy as np
 from robofdc.errors import bad
 from robofdc.faults import FaultBatch
 from robofdc.robots import RobotModel
+from robofdc.sim.compiled_loop import compiled_parts, run_chunks
 from robofdc.sim.interfaces import Controller, Observer, ObserverOutput
 from robofdc.sim.plant import NoiseStream, measure_batch, plant_scratch, plant_step_batch
 from robofdc.trajectory import FourierTrajectory, Reference, ReferenceBatch, SinusoidTrajectory
@@ -87,6 +88,13 @@ def simulate(plant: RobotModel, controller: Controller,
     noise from its own generator (see :class:`~robofdc.sim.plant.NoiseStream`), so the
     result does not depend on how runs are batched or split over threads.
 
+    When the controller and every observer offer a compiled tick (``compiled_tick``:
+    the BVSC family, the VSC, the computed-torque baseline, the sliding-mode
+    observers; see :class:`~robofdc.sim.CompiledController`), the whole loop runs
+    compiled (``robofdc.sim.compiled_loop``), in chunks of 256 ticks; otherwise, tick
+    by tick in Python through the protocol methods. Both give the same result, bit
+    for bit.
+
     Parameters
     ----------
     plant : RobotModel
@@ -118,10 +126,12 @@ def simulate(plant: RobotModel, controller: Controller,
         Called with the number of ticks done, every 256 ticks.
     threads : int, optional
         Threads the runs are split over (default: numba's thread count). Each thread
-        runs the whole time loop over its share of the runs with single-threaded
-        kernels: one synchronisation per batch instead of one per kernel call per
-        tick, which on a loaded machine costs more than the work (measured:
-        ``bench/bench_loop.py``). Results do not depend on it.
+        runs the time loop over its share of the runs with single-threaded kernels
+        (the compiled loop: at most one thread per run, one synchronisation per chunk;
+        the Python loop: at least 8 runs per thread, one synchronisation per batch)
+        instead of one synchronisation per kernel call per tick, which on a loaded
+        machine costs more than the work (measured: ``bench/bench_loop.py``). Results
+        do not depend on it.
 
     Returns
     -------
@@ -139,6 +149,14 @@ def simulate(plant: RobotModel, controller: Controller,
     # a Fourier reference has no per-run sinusoid parameters to record
     references = (trajectory if per_run else None if isinstance(trajectory, FourierTrajectory)
                   else ReferenceBatch.fixed(trajectory, n_runs))
+    if feedback is not None and feedback not in (observers or {}):
+        raise KeyError(f"feedback observer {feedback!r} not among {list(observers or {})}")
+    parts = compiled_parts(controller, dict(observers or {}), dt, feedback)
+    if parts is not None:  # the whole loop compiled, runs on numba's threads
+        res = _simulate_runs(plant, controller, trajectory, faults, np.arange(n_runs), dt,
+                             n_steps, seed, position_std, torque_std, observers, feedback,
+                             substeps, record, progress, parts, n_threads)
+        return res._replace(references=references)
     if n_threads > 1 and n_runs >= 2 * _MIN_RUNS_PER_THREAD:
         groups = np.array_split(np.arange(n_runs), min(n_threads, n_runs // _MIN_RUNS_PER_THREAD))
 
@@ -219,11 +237,10 @@ def simulate_scenario(scenario, specs, seed: int, plant: RobotModel, controller:
 
 def _simulate_runs(plant, controller, trajectory, faults, run_index, dt, n_steps, seed,
                    position_std, torque_std, observers, feedback, substeps, record,
-                   progress) -> SimResult:
-    """The time loop over one group of runs (``run_index``: their indices in the batch)."""
+                   progress, compiled=None, threads=1) -> SimResult:
+    """The time loop over one group of runs (``run_index``: their indices in the batch):
+    in Python, or over ``compiled``'s kernels (from :func:`compiled_parts`) on ``threads``."""
     observers = dict(observers or {})
-    if feedback is not None and feedback not in observers:
-        raise KeyError(f"feedback observer {feedback!r} not among {list(observers)}")
     n_runs = faults.n_runs
     n = plant.n_joints
     p = plant.params
@@ -258,35 +275,42 @@ def _simulate_runs(plant, controller, trajectory, faults, run_index, dt, n_steps
             return Reference(*(np.ascontiguousarray(x[:, k]) for x in ref_all))
         return Reference(ref_all.q[k], ref_all.qd[k], ref_all.qdd[k])
 
-    measure_batch(q, sensor, onset, 0.0, pos_noise.next(), y)
+    y0_noise = pos_noise.next().copy()
+    measure_batch(q, sensor, onset, 0.0, y0_noise, y)
     ctl_state = controller.init(y, ref_at(0), dt)
     obs_state = {name: o.init(y.copy(), dt) for name, o in observers.items()}
-    first = True
-    for k in range(n_steps):
-        tk = t[k]
-        if not first:
-            measure_batch(q, sensor, onset, tk, pos_noise.next(), y)
-        first = False
-        outs = {name: o.output(obs_state[name], y) for name, o in observers.items()}
-        ctl_state, tau = controller.step(ctl_state, y, ref_at(k), outs.get(feedback), dt)
-        tau_meas = tau + tq_noise.next()
-        for name, o in observers.items():
-            obs_state[name] = o.step(obs_state[name], y, tau_meas, dt)
-        j = k if record else 0
-        rec["q"][:, j] = q
-        rec["qd"][:, j] = qd
-        rec["y"][:, j] = y
-        rec["tau"][:, j] = tau
-        rec["tau_meas"][:, j] = tau_meas
-        for name, out in outs.items():
-            for arr, val in zip(obs_rec[name], out):
-                arr[:, j] = val
-        plant_step_batch(p, fr, q, qd, np.ascontiguousarray(tau), actuator, onset, tk, dt,
-                         substeps, q_next, qd_next, scratch)
-        q, q_next = q_next, q
-        qd, qd_next = qd_next, qd
-        if progress is not None and (k + 1) % 256 == 0:
-            progress(k + 1)
+    if compiled is not None:
+        run_chunks(*compiled, ctl_state, list(obs_state.values()),
+                   list(observers).index(feedback) if feedback is not None else -1,
+                   plant, q, qd, faults, t, ref_all, pos_noise, tq_noise, y0_noise, dt, substeps,
+                   record, rec, list(obs_rec.values()), progress, threads)
+    else:
+        first = True
+        for k in range(n_steps):
+            tk = t[k]
+            if not first:
+                measure_batch(q, sensor, onset, tk, pos_noise.next(), y)
+            first = False
+            outs = {name: o.output(obs_state[name], y) for name, o in observers.items()}
+            ctl_state, tau = controller.step(ctl_state, y, ref_at(k), outs.get(feedback), dt)
+            tau_meas = tau + tq_noise.next()
+            for name, o in observers.items():
+                obs_state[name] = o.step(obs_state[name], y, tau_meas, dt)
+            j = k if record else 0
+            rec["q"][:, j] = q
+            rec["qd"][:, j] = qd
+            rec["y"][:, j] = y
+            rec["tau"][:, j] = tau
+            rec["tau_meas"][:, j] = tau_meas
+            for name, out in outs.items():
+                for arr, val in zip(obs_rec[name], out):
+                    arr[:, j] = val
+            plant_step_batch(p, fr, q, qd, np.ascontiguousarray(tau), actuator, onset, tk, dt,
+                             substeps, q_next, qd_next, scratch)
+            q, q_next = q_next, q
+            qd, qd_next = qd_next, qd
+            if progress is not None and (k + 1) % 256 == 0:
+                progress(k + 1)
     fault_class, fault_joint = faults.labels(t if record else t[-1:])
     if per_run:
         q_ref = ref_all.q if record else ref_all.q[:, -1:]
