@@ -39,6 +39,19 @@ def test_linear_svm_pipeline_small_problem():
     assert len(model.named_steps["svm"].estimators_) == 6
 
 
+def test_binary_machines_in_threads_equal_one_after_another():
+    # the diagnosis fits the six one-against-one machines in threads (n_jobs=-1 under
+    # joblib's threading backend): each is its own seeded liblinear problem
+    import joblib
+    X, y = _draw(_centres(3), 200, seed=4)
+    serial = make_svm("linear", seed=5).fit(X, y)
+    with joblib.parallel_config(backend="threading"):
+        threaded = make_svm("linear", seed=5, n_jobs=-1).fit(X, y)
+    for a, b in zip(serial.named_steps["svm"].estimators_, threaded.named_steps["svm"].estimators_):
+        np.testing.assert_array_equal(a.coef_, b.coef_)
+        np.testing.assert_array_equal(a.intercept_, b.intercept_)
+
+
 @pytest.mark.parametrize("loss", ["squared_hinge", "hinge"])
 def test_liblinear_matches_exact_linear_svc(loss):
     centres = _centres(3, shift=0.4)  # overlapping classes: the margin matters

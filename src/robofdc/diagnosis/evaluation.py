@@ -15,6 +15,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import joblib
 import numpy as np
 from sklearn.exceptions import ConvergenceWarning
 
@@ -152,11 +153,15 @@ def evaluate(features: Mapping[str, np.ndarray], label: np.ndarray, train: np.nd
         X_tr, X_te = X[train].astype(float), X[test].astype(float)
         per_kernel: dict[str, Any] = {}
         for k in kernels:
+            # the six binary machines of the linear SVM on every core, in threads
+            # (liblinear releases the GIL; no copy of the data set per process): the
+            # same machines as one after another (each has its own seeded problem)
             model = make_svm(k, C=settings.C, loss=settings.loss,
                              n_components=settings.rbf_components,
-                             gamma=settings.rbf_gamma or None, seed=seed)
+                             gamma=settings.rbf_gamma or None, seed=seed, n_jobs=-1)
             t, cpu = time.perf_counter(), time.process_time()
-            with warnings.catch_warnings(record=True) as caught:
+            with warnings.catch_warnings(record=True) as caught, \
+                    joblib.parallel_config(backend="threading"):
                 warnings.simplefilter("always", ConvergenceWarning)
                 model.fit(X_tr, y_tr)
             fit_s, fit_cpu = time.perf_counter() - t, time.process_time() - cpu
