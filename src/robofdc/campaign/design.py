@@ -1,11 +1,13 @@
 """Campaign designs: grid or random points over scenario parameters, from a TOML file.
 
 A campaign configuration is a scenario configuration (every section of
-:data:`robofdc.config.SCENARIO_SECTIONS`, plus ``[observers]`` and ``[diagnosis]``)
-with two more tables:
+:data:`robofdc.config.SCENARIO_SECTIONS`, plus ``[observers]`` and ``[diagnosis]``;
+a control campaign's sections are :func:`campaign_schema`'s, see
+:mod:`robofdc.campaign.control_design`) with two more tables:
 
 ``[campaign]`` (:class:`CampaignSettings`)
-    the design kind, its size, the campaign seed and the metric settings;
+    what the campaign runs (``kind``: the observers or the controllers), the design
+    kind, its size, the campaign seed and the metric settings;
 ``[sweep]``
     the swept parameters (:data:`SWEEP_KEYS`). For a ``grid`` design every key is a
     list of values (or one value) and the points are their Cartesian product, in
@@ -47,27 +49,33 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from robofdc.config import (SCENARIO_SECTIONS, as_dict, build_sections, override, read_toml,
-                            scenario_from_sections, with_robot_defaults)
+from robofdc.campaign.control_design import (KINDS, check_control_doc,
+                                             check_control_time_base, control_schema,
+                                             robot_sections)
+from robofdc.config import SCENARIO_SECTIONS, as_dict, override, read_toml
 from robofdc.errors import ConfigError, bad
 from robofdc.faults import FAULT_KINDS
 from robofdc.params import (check_bool, check_choice, check_int, check_real, param,
                             set_field)
-from robofdc.scenario import Scenario, check_joint_count
+from robofdc.scenario import ROBOT_NAMES, Scenario
 
 #: Design kinds.
 DESIGNS: tuple[str, ...] = ("grid", "random")
 #: Torque-network options of the NHVSO / ANHVSO.
 NN_MODES: tuple[str, ...] = ("train", "none")
 #: Format version of the manifest and shards (part of the design hash); 2: shards hold
-#: each run's reference parameters.
-FORMAT_VERSION = 2
+#: each run's reference parameters; 3: ``[campaign] kind`` (control campaigns), shards
+#: hold ``noise_scale`` and ``model_friction``.
+FORMAT_VERSION = 3
 
 
 @dataclass(frozen=True)
 class CampaignSettings:
     """``[campaign]``: design, size, seed and metric settings of ``robofdc campaign``."""
 
+    kind: str = param("observers", "-", "what every point runs: observers (detection, "
+                      "isolation, classification) | control (the fault-tolerant "
+                      "controllers, [control_campaign])")
     design: str = param("grid", "-", "grid | random")
     points: int = param(0, "-", "number of random points (random design; 0 for a grid)")
     replicates: int = param(1, "-", "grid: times each grid point is repeated (own seeds)")
@@ -88,6 +96,7 @@ class CampaignSettings:
     nn_hidden: int = param(32, "-", "hidden neurons of the network")
 
     def __post_init__(self) -> None:
+        set_field(self, "kind", check_choice("kind", self.kind, KINDS))
         set_field(self, "design", check_choice("design", self.design, DESIGNS))
         set_field(self, "points", check_int("points", self.points, low=0, high=1_000_000))
         if self.design == "random" and self.points < 1:
@@ -124,19 +133,23 @@ class CampaignSettings:
 class SweepKey(NamedTuple):
     """A swept parameter: where it goes in the scenario, its unit and its type."""
 
-    section: str | None  #: scenario section it overrides (None: ``fault_scale``)
+    section: str | None  #: scenario section it overrides (None: a factor, ``*_scale``)
     field: str
     unit: str
-    kind: str            #: "real", "int" or "choice"
+    kind: str            #: "real", "int", "bool" or "choice"
     doc: str
 
 
 #: Parameters a ``[sweep]`` table may vary, in grid order.
 SWEEP_KEYS: dict[str, SweepKey] = {
+    "robot": SweepKey("robot", "name", "-", "choice", "the robot, with its defaults "
+                      "(control campaigns): " + " | ".join(ROBOT_NAMES)),
     "noise_position_deg": SweepKey("noise", "position_deg", "deg", "real",
                                    "position-noise std, every joint"),
     "noise_torque_Nm": SweepKey("noise", "torque_Nm", "N*m", "real",
                                 "torque-noise std, every joint"),
+    "noise_scale": SweepKey(None, "noise_scale", "-", "real",
+                            "multiplies [noise] position_deg and torque_Nm"),
     "fault_kind": SweepKey("fault", "kind", "-", "choice", " | ".join(FAULT_KINDS)),
     "fault_joint": SweepKey("fault", "joint", "-", "int", "faulty joint, 1..n"),
     "fault_scale": SweepKey(None, "scale", "-", "real",
@@ -147,7 +160,11 @@ SWEEP_KEYS: dict[str, SweepKey] = {
     "mass_scale": SweepKey("model", "mass_scale", "-", "real", "nominal/plant link masses"),
     "inertia_scale": SweepKey("model", "inertia_scale", "-", "real",
                               "nominal/plant link inertias"),
+    "model_friction": SweepKey("model", "friction", "-", "bool",
+                               "whether the nominal model knows the plant's friction"),
 }
+#: The choices of the ``choice`` keys.
+_CHOICES = {"fault_kind": FAULT_KINDS, "robot": ROBOT_NAMES}
 
 
 class Point(NamedTuple):
@@ -171,6 +188,9 @@ class Campaign(NamedTuple):
     points : list of Point
     design_hash : str
         SHA-256 of the canonical JSON of everything above (see :func:`design_hash`).
+    robots : dict of str -> dict, optional
+        With ``[sweep] robot``: each robot's sections (its defaults under the file's
+        values); ``sections`` is then the first robot's.
     """
 
     sections: dict
@@ -178,6 +198,7 @@ class Campaign(NamedTuple):
     sweep: dict
     points: list
     design_hash: str
+    robots: Mapping | None = None
 
     @property
     def base(self) -> Scenario:
@@ -185,8 +206,10 @@ class Campaign(NamedTuple):
         return Scenario(**{k: self.sections[k] for k in SCENARIO_SECTIONS})
 
 
-def campaign_schema() -> dict[str, type]:
-    """Sections a campaign file may hold besides ``[sweep]``."""
+def campaign_schema(kind: str = "observers") -> dict[str, type]:
+    """Sections a campaign file of ``kind`` may hold besides ``[sweep]``."""
+    if kind == "control":
+        return {**SCENARIO_SECTIONS, **control_schema(), "campaign": CampaignSettings}
     from robofdc.diagnosis import DiagnosisSettings
     from robofdc.observers import ObserverGains
     return {**SCENARIO_SECTIONS, "observers": ObserverGains, "diagnosis": DiagnosisSettings,
@@ -200,40 +223,41 @@ def point_seed(campaign_seed: int, index: int) -> int:
     return int(state % (2**63 - 1))
 
 
-def _check_value(key: str, value: Any, base: Mapping[str, Any]) -> Any:
-    """One value of a swept key, validated by the section it lands in; ConfigError names it."""
+def _check_value(key: str, value: Any, bases: Sequence[Mapping[str, Any]]) -> Any:
+    """One value of a swept key, validated by the section it lands in (of every robot's
+    sections, ``bases``); ConfigError names it."""
     spec = SWEEP_KEYS[key]
     where = f"sweep.{key}"
     if spec.kind == "choice":
-        return check_choice(where, value, FAULT_KINDS)
+        return check_choice(where, value, _CHOICES[key])
+    if spec.kind == "bool":
+        return check_bool(where, value)
     if spec.kind == "int":
         # the joints of the robot (the sections' per-joint lists have its count)
-        v = check_int(where, value, low=1, high=base["trajectory"].n_joints)
+        v = check_int(where, value, low=1, high=min(b["trajectory"].n_joints for b in bases))
     else:
         v = check_real(where, value)
-    if spec.section is None:
-        return check_real(where, v, low=0.0, high=1e4)
-    cls = type(base[spec.section])
-    try:
-        dataclasses.replace(base[spec.section], **{spec.field: v})
-    except ConfigError as exc:
-        msg = str(exc)
-        # "position_deg: expected ..., got ..." -> "sweep.noise_position_deg: expected ..."
-        tail = msg.split(": ", 1)[1] if ": " in msg else msg
-        raise ConfigError(f"{where}: {tail}") from None
-    except TypeError as exc:  # pragma: no cover - every field is checked explicitly
-        raise ConfigError(f"{where}: {exc} ({cls.__name__})") from None
+    if spec.section is None:  # a factor; noise x0 would leave the noise-sized gains at 0
+        return check_real(where, v, low=0.0, low_open=key == "noise_scale", high=1e4)
+    for base in bases:
+        try:
+            dataclasses.replace(base[spec.section], **{spec.field: v})
+        except ConfigError as exc:
+            msg = str(exc)
+            # "position_deg: expected ..., got ..." -> "sweep.noise_position_deg: expected ..."
+            tail = msg.split(": ", 1)[1] if ": " in msg else msg
+            raise ConfigError(f"{where}: {tail}") from None
     return v
 
 
-def _grid_values(key: str, spec: Any, base) -> list:
+def _grid_values(key: str, spec: Any, bases) -> list:
     if isinstance(spec, Mapping):
         raise bad(f"sweep.{key}", "a list of values (or one value) for a grid design",
                   dict(spec))
     items = list(spec) if isinstance(spec, list) else [spec]
     if not items:
         raise bad(f"sweep.{key}", "a non-empty list of values", spec)
-    out = [_check_value(key, v, base) for v in items]
+    out = [_check_value(key, v, bases) for v in items]
     if len(set(map(repr, out))) != len(out):
         raise bad(f"sweep.{key}", "distinct values", spec)
     return out
@@ -244,21 +268,21 @@ class _Sampler(NamedTuple):
     args: tuple
 
 
-def _random_sampler(key: str, spec: Any, base) -> _Sampler:
+def _random_sampler(key: str, spec: Any, bases) -> _Sampler:
     where = f"sweep.{key}"
     if isinstance(spec, list):
         if not spec:
             raise bad(where, "a non-empty list of values", spec)
-        return _Sampler("choice", tuple(_check_value(key, v, base) for v in spec))
+        return _Sampler("choice", tuple(_check_value(key, v, bases) for v in spec))
     if not isinstance(spec, Mapping):
-        return _Sampler("const", (_check_value(key, spec, base),))
-    if SWEEP_KEYS[key].kind == "choice":
+        return _Sampler("const", (_check_value(key, spec, bases),))
+    if SWEEP_KEYS[key].kind in ("choice", "bool"):
         raise bad(where, "a list of choices (not a range)", dict(spec))
     unknown = sorted(set(spec) - {"low", "high", "log"})
     if unknown or "low" not in spec or "high" not in spec:
         raise bad(where, "a table {low = ..., high = ...} (optionally log = true)", dict(spec))
-    lo = _check_value(key, spec["low"], base)
-    hi = _check_value(key, spec["high"], base)
+    lo = _check_value(key, spec["low"], bases)
+    hi = _check_value(key, spec["high"], bases)
     if hi < lo:
         raise bad(f"{where}.high", f"a value >= low = {lo!r}", spec["high"])
     log = check_bool(f"{where}.log", spec.get("log", False))
@@ -290,7 +314,7 @@ def _json_value(v: Any) -> Any:
 
 
 def design_hash(sections: Mapping[str, Any], settings: CampaignSettings, sweep: Mapping,
-                points: Sequence[Point]) -> str:
+                points: Sequence[Point], robots: Mapping | None = None) -> str:
     """SHA-256 (hex) of the canonical JSON of the whole design.
 
     Two configurations with the same hash run the same tasks with the same seeds;
@@ -299,6 +323,8 @@ def design_hash(sections: Mapping[str, Any], settings: CampaignSettings, sweep: 
     doc = {"format": FORMAT_VERSION, "sections": as_dict(sections),
            "campaign": as_dict(settings), "sweep": sweep,
            "points": [[p.index, p.seed, p.values] for p in points]}
+    if robots:
+        doc["robots"] = {name: as_dict(secs) for name, secs in robots.items()}
     text = json.dumps(doc, sort_keys=True, separators=(",", ":"), default=_json_value)
     return hashlib.sha256(text.encode()).hexdigest()
 
@@ -332,13 +358,25 @@ def build_campaign(doc: Mapping[str, Any]) -> Campaign:
     model = doc.get("model", {})
     if isinstance(model, Mapping) and "source" not in model:
         doc["model"] = {**model, "source": "scaled"}
-    n_joints = with_robot_defaults(doc, campaign_schema())
-    sections = build_sections(doc, campaign_schema())
-    check_joint_count(scenario_from_sections(sections), n_joints)
-    settings: CampaignSettings = sections.pop("campaign")
+    table = doc.get("campaign", {})
+    kind = check_choice("campaign.kind", table.get("kind", "observers") if
+                        isinstance(table, Mapping) else "observers", KINDS)
     for key in sweep_doc:
         if key not in SWEEP_KEYS:
             raise bad(f"sweep.{key}", f"one of {list(SWEEP_KEYS)}", key)
+    if kind == "control":
+        check_control_doc(doc, sweep_doc)
+    elif "robot" in sweep_doc:
+        raise bad("sweep.robot", 'a control campaign ([campaign] kind = "control") to sweep '
+                  "robots", sweep_doc["robot"])
+    robots = robot_sections(doc, sweep_doc.get("robot"), campaign_schema(kind))
+    sections = next(iter(robots.values()))
+    bases = list(robots.values())
+    settings: CampaignSettings = sections["campaign"]
+    for secs in bases:
+        secs.pop("campaign")
+    if "robot" not in sweep_doc:
+        robots = None
     if not sweep_doc:
         raise bad("sweep", f"at least one swept key among {list(SWEEP_KEYS)}", {})
     for key, spec in sweep_doc.items():
@@ -350,7 +388,7 @@ def build_campaign(doc: Mapping[str, Any]) -> Campaign:
     keys = [k for k in SWEEP_KEYS if k in sweep_doc]
     points: list[Point] = []
     if settings.design == "grid":
-        axes = [_grid_values(k, sweep_doc[k], sections) for k in keys]
+        axes = [_grid_values(k, sweep_doc[k], bases) for k in keys]
         n = math.prod(len(a) for a in axes) * settings.replicates
         if n > 1_000_000:
             raise bad("sweep", "a grid of at most 1,000,000 points", n)
@@ -361,15 +399,20 @@ def build_campaign(doc: Mapping[str, Any]) -> Campaign:
                 points.append(Point(i, point_seed(settings.seed, i), dict(zip(keys, combo))))
         norm_sweep = {k: list(a) for k, a in zip(keys, axes)}
     else:
-        samplers = {k: _random_sampler(k, sweep_doc[k], sections) for k in keys}
+        samplers = {k: _random_sampler(k, sweep_doc[k], bases) for k in keys}
         for i in range(settings.points):
             rng = np.random.default_rng(np.random.SeedSequence([settings.seed, 0x64657369, i]))
             points.append(Point(i, point_seed(settings.seed, i),
                                 {k: _draw(samplers[k], rng) for k in keys}))
         norm_sweep = {k: [s.kind, list(s.args)] for k, s in samplers.items()}
     campaign = Campaign(sections, settings, norm_sweep, points,
-                        design_hash(sections, settings, norm_sweep, points))
-    check_time_base(campaign)
+                        design_hash(sections, settings, norm_sweep, points, robots), robots)
+    if kind == "control":
+        fault = campaign.sections["fault"]
+        check_control_time_base(robots or {"": sections}, {fault.onset_s} | {
+            p.values["onset_s"] for p in points if "onset_s" in p.values}, "onset_s" in keys)
+    else:
+        check_time_base(campaign)
     return campaign
 
 
@@ -378,25 +421,38 @@ def point_scenario(campaign: Campaign, point: Point) -> Scenario:
 
     The point's runs use ``point.seed`` and ``runs_per_point``.
     """
-    base = campaign.base
+    base = Scenario(**{k: point_sections(campaign, point)[k] for k in SCENARIO_SECTIONS})
     over: dict[str, dict[str, Any]] = {}
-    scale = 1.0
+    scale = {"fault_scale": 1.0, "noise_scale": 1.0}
     for key, value in point.values.items():
         spec = SWEEP_KEYS[key]
         if spec.section is None:
-            scale = float(value)
+            scale[key] = float(value)
         else:
             over.setdefault(spec.section, {})[spec.field] = value
     fault = dataclasses.replace(base.fault, **over.pop("fault", {}))
-    if scale != 1.0:
-        fault = dataclasses.replace(fault, actuator_Nm=fault.actuator_Nm * scale,
-                                    sensor_deg=fault.sensor_deg * scale)
+    if scale["fault_scale"] != 1.0:
+        fault = dataclasses.replace(fault, actuator_Nm=fault.actuator_Nm * scale["fault_scale"],
+                                    sensor_deg=fault.sensor_deg * scale["fault_scale"])
     parts = {name: dataclasses.replace(getattr(base, name), **over.get(name, {}))
              for name in SCENARIO_SECTIONS if name != "fault"}
     parts["fault"] = fault
+    k = scale["noise_scale"]
+    if k != 1.0:
+        noise = parts["noise"]
+        parts["noise"] = dataclasses.replace(
+            noise, position_deg=tuple(k * x for x in noise.position_deg),
+            torque_Nm=tuple(k * x for x in noise.torque_Nm))
     parts["simulation"] = dataclasses.replace(parts["simulation"], seed=point.seed,
                                               runs=campaign.settings.runs_per_point)
     return Scenario(**parts)
+
+
+def point_sections(campaign: Campaign, point: Point) -> dict:
+    """The sections a point starts from: its robot's (``[sweep] robot``) or the base's."""
+    if campaign.robots and "robot" in point.values:
+        return campaign.robots[point.values["robot"]]
+    return campaign.sections
 
 
 def check_time_base(campaign: Campaign) -> None:

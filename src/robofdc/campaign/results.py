@@ -155,16 +155,16 @@ def aggregate(campaign: Campaign, out_dir: str | Path) -> tuple[dict, dict]:
     return doc, curves
 
 
-def _clean(obj: Any) -> Any:
-    """NaN -> None for strict JSON."""
+def clean_json(obj: Any) -> Any:
+    """NaN -> None (and NumPy scalars -> Python) for strict JSON."""
     if isinstance(obj, float):
         return obj if np.isfinite(obj) else None
     if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
+        return {k: clean_json(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
+        return [clean_json(v) for v in obj]
     if isinstance(obj, np.generic):
-        return _clean(obj.item())
+        return clean_json(obj.item())
     return obj
 
 
@@ -241,5 +241,5 @@ def write_results(campaign: Campaign, out_dir: str | Path, figures: bool = True)
                 _fig_vs(doc, key, outs.path(out / f"vs_{key}.png"))
             _fig_roc(curves, outs.path(out / "roc.png"))
         outs.path(out / METRICS_FILE).write_text(
-            json.dumps(_clean(doc), indent=1, sort_keys=True, allow_nan=False))
+            json.dumps(clean_json(doc), indent=1, sort_keys=True, allow_nan=False))
     return out / METRICS_FILE

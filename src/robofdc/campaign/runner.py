@@ -10,16 +10,19 @@
    shard that cannot be read or holds another design hash is removed too. Temporary
    names are never read.
 3. **setup** (:func:`robofdc.campaign.tasks.prepare_setup`), in this process, after the
-   cluster is reached and only when some shard is missing; reused when present.
+   cluster is reached and only when some shard is missing; reused when present. A
+   control campaign (``[campaign] kind = "control"``) has none.
 4. **tasks.** Every point without a complete shard is one Dask task
-   (:func:`robofdc.campaign.tasks.run_point`). By default the command starts its own
+   (:func:`robofdc.campaign.tasks.run_point`; a control campaign's:
+   :func:`robofdc.campaign.control_tasks.run_control_point`). By default the command starts its own
    :class:`dask.distributed.LocalCluster` of ``workers`` processes with one thread each
    (numba kernels and the GIL make threads useless here); with ``scheduler`` it
    connects to an existing cluster and leaves it as it is (its workers must see
    ``DIR`` at the same path). A worker that dies is replaced by its nanny and its task
    rescheduled by Dask; a task that raises is reported as crashed and its shard is
    left missing (a rerun retries it).
-5. **results** (:func:`robofdc.campaign.results.write_results`) once every shard exists.
+5. **results** (:func:`robofdc.campaign.results.write_results`; a control campaign's:
+   :func:`robofdc.campaign.control_results.write_control_results`) once every shard exists.
 
 Because each point's seed depends only on the campaign seed and its index, and the
 setup is stored, a campaign killed at any moment and rerun with the same command
@@ -81,6 +84,8 @@ def _write_manifest(campaign: Campaign, out: Path) -> None:
            "points": len(campaign.points), "runs_per_point": campaign.settings.runs_per_point,
            "campaign": as_dict(campaign.settings), "sweep": campaign.sweep,
            "sections": as_dict(campaign.sections)}
+    if campaign.robots:  # [sweep] robot: every robot's sections
+        doc["robots"] = {name: as_dict(secs) for name, secs in campaign.robots.items()}
     tmp = out / f".{MANIFEST}.{os.getpid()}.tmp"
     tmp.write_text(json.dumps(doc, indent=1, sort_keys=True))
     os.replace(tmp, out / MANIFEST)
@@ -134,7 +139,8 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, scheduler: str | No
         ``crashed`` (list of ``{"index", "error"}``), ``nonfinite_runs``,
         ``temporaries_removed``, ``bad_shards_removed``, ``setup_s``, ``tasks_s``
         (wall time of the task phase, setup excluded), ``shards_per_s``, ``wall_s``, ``metrics``
-        (path of ``campaign_metrics.json`` or None when some shard is missing).
+        (path of ``campaign_metrics.json``, ``control_campaign_metrics.json`` for a control
+        campaign, or None when some shard is missing).
     """
     workers = check_int("--workers", workers, low=1, high=4096)
     say = progress or (lambda msg: None)
@@ -151,17 +157,22 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, scheduler: str | No
                "computed": 0, "crashed": [], "nonfinite_runs": 0,
                "temporaries_removed": n_tmp, "bad_shards_removed": removed, "setup_s": 0.0}
     t = time.perf_counter()
+    control = campaign.settings.kind == "control"
     if missing:
         from dask.distributed import as_completed
+
+        from robofdc.campaign.control_tasks import run_control_point
         # connect first: a wrong --scheduler fails before minutes of setup
         with dask_client(scheduler, workers) as client:
             ts = time.perf_counter()
-            prepare_setup(campaign, out, say)
+            if not control:
+                prepare_setup(campaign, out, say)
             summary["setup_s"] = time.perf_counter() - ts
             t = time.perf_counter()
             camp = client.scatter(campaign, broadcast=True)
             key = campaign.design_hash[:12]
-            futures = [client.submit(run_point, camp, str(out.resolve()), i,
+            task = run_control_point if control else run_point
+            futures = [client.submit(task, camp, str(out.resolve()), i,
                                      key=f"robofdc-campaign-{key}-{i:06d}", pure=False)
                        for i in missing]
             done = 0
@@ -186,7 +197,10 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, scheduler: str | No
     summary["shards_per_s"] = summary["computed"] / tasks_s if summary["computed"] else 0.0
     still, _ = missing_points(campaign, out)
     summary["metrics"] = None
-    if not still:
+    if not still and control:
+        from robofdc.campaign.control_results import write_control_results
+        summary["metrics"] = str(write_control_results(campaign, out))
+    elif not still:
         from robofdc.campaign.results import write_results
         summary["metrics"] = str(write_results(campaign, out))
     summary["wall_s"] = time.perf_counter() - t0

@@ -39,12 +39,27 @@ from robofdc.trajectory import REFERENCE_UNITS
 
 #: Effective scenario parameters recorded in every shard row, with units.
 PARAM_COLUMNS: dict[str, str] = {
-    "noise_position_deg": "deg", "noise_torque_Nm": "N*m", "fault_kind": "-",
-    "fault_joint": "-", "fault_scale": "-", "actuator_Nm": "N*m", "sensor_deg": "deg",
-    "onset_s": "s", "mass_scale": "-", "inertia_scale": "-",
+    "noise_position_deg": "deg", "noise_torque_Nm": "N*m", "noise_scale": "-",
+    "fault_kind": "-", "fault_joint": "-", "fault_scale": "-", "actuator_Nm": "N*m",
+    "sensor_deg": "deg", "onset_s": "s", "mass_scale": "-", "inertia_scale": "-",
+    "model_friction": "-",
 }
 SHARDS = "shards"
 SETUP = "setup"
+
+
+def point_params(sc, values) -> dict:
+    """The effective scenario parameters of a point (:data:`PARAM_COLUMNS` but the fault
+    kind and joint), from its scenario ``sc`` and its swept ``values``."""
+    f = sc.fault
+    return {"noise_position_deg": float(sc.noise.position_deg[0]),
+            "noise_torque_Nm": float(sc.noise.torque_Nm[0]),
+            "noise_scale": float(values.get("noise_scale", 1.0)),
+            "fault_scale": float(values.get("fault_scale", 1.0)),
+            "actuator_Nm": float(f.actuator_Nm), "sensor_deg": float(f.sensor_deg),
+            "onset_s": float(f.onset_s), "mass_scale": float(sc.model.mass_scale),
+            "inertia_scale": float(sc.model.inertia_scale),
+            "model_friction": bool(sc.model.friction)}
 
 
 def shard_path(out_dir: str | Path, index: int) -> Path:
@@ -298,13 +313,8 @@ def point_table(campaign: Campaign, index: int, setup: Setup) -> pa.Table:
     def add(name: str, values) -> None:
         cols.setdefault(name, []).extend(list(values))
 
-    scale = float(point.values.get("fault_scale", 1.0))
-    params = {"noise_position_deg": float(sc.noise.position_deg[0]),
-              "noise_torque_Nm": float(sc.noise.torque_Nm[0]), "fault_kind": f.kind,
-              "fault_joint": int(joint[0]), "fault_scale": scale,
-              "actuator_Nm": float(f.actuator_Nm), "sensor_deg": float(f.sensor_deg),
-              "onset_s": float(f.onset_s), "mass_scale": float(sc.model.mass_scale),
-              "inertia_scale": float(sc.model.inertia_scale)}
+    params = {**point_params(sc, point.values), "fault_kind": f.kind,
+              "fault_joint": int(joint[0])}
     ref_cols = {k: v.astype(float).tolist() for k, v in res.references.columns().items()}
     for name, obs in bank.items():
         out = run_observer(obs, res.y, res.tau_meas, dt)

@@ -11,6 +11,8 @@ from robofdc.cli.common import add_command, add_robot_flag, model_overrides, rob
 EXAMPLES = """
 # a small design on two local workers; rerun the same command to resume
 robofdc campaign examples/campaign-small.toml --out out/campaign --workers 2
+# the fault-tolerant controllers over mismatch, noise, fault size and robot
+robofdc campaign examples/control-campaign.toml --out out/control-campaign --workers 2
 """
 
 
@@ -18,12 +20,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = add_command(sub, "campaign", "robustness campaign over scenario parameters (Dask)",
                     EXAMPLES, "Robustness campaign: a grid or random design over scenario "
                     "parameters, one Dask task and one Parquet shard per design point, "
-                    "aggregated into robustness metrics and figures.")
+                    "aggregated into robustness metrics and figures; of the observers, or "
+                    "with [campaign] kind = \"control\" of the fault-tolerant controllers.")
     p.add_argument("config", type=Path, metavar="CONFIG.toml",
                    help="campaign configuration ([campaign], [sweep] and scenario sections)")
     p.add_argument("--out", type=Path, required=True,
-                   help="output directory (shards, setup, campaign_metrics.json, figures); "
-                   "rerun the same command to resume")
+                   help="output directory (shards, setup, campaign_metrics.json or "
+                   "control_campaign_metrics.json, figures); rerun the same command to resume")
     add_robot_flag(p)
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="existing Dask scheduler, tcp://host:port, or local:N (a LocalCluster "
