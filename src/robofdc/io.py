@@ -1,4 +1,4 @@
-"""Atomic output files and Parquet tables.
+"""Atomic output files, output directories and Parquet tables.
 
 Every output is written under a temporary name in its target directory and renamed
 into place only when *all* outputs of a command are complete, so a failed or
@@ -8,6 +8,7 @@ interrupted command leaves nothing half-written.
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
@@ -117,3 +118,31 @@ def remove_temporaries(directory: str | Path) -> int:
             except FileNotFoundError:
                 pass
     return n
+
+
+def remove_stale_directories(final: str | Path) -> None:
+    """Remove the ``.<name>.partial-*`` and ``.<name>.old-*`` siblings of directory
+    ``final`` that killed runs of :func:`commit_directory`'s callers left."""
+    final = Path(final)
+    for what in ("partial", "old"):
+        for p in final.parent.glob(f".{final.name}.{what}-*"):
+            shutil.rmtree(p, ignore_errors=True)
+
+
+def commit_directory(tmp: str | Path, final: str | Path) -> None:
+    """Rename directory ``tmp`` to ``final``, replacing a previous ``final`` only once
+    ``tmp`` is whole (the previous one is moved aside first and restored on failure)."""
+    tmp, final = Path(tmp), Path(final)
+    old = None
+    if final.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{final.name}.old-", dir=final.parent))
+        os.rmdir(old)
+        os.replace(final, old)
+    try:
+        os.replace(tmp, final)
+    except BaseException:
+        if old is not None and not final.exists():
+            os.replace(old, final)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)

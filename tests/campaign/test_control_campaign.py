@@ -1,5 +1,5 @@
 """Control campaigns: a 2-point campaign end to end on Dask (shards, resume, order
-shares recomputed from the shards, figure), robot sweeps and the
+shares recomputed from the shards, figure, report section), robot sweeps and the
 one-line refusals of bad configurations."""
 
 import json
@@ -13,7 +13,7 @@ import pytest
 from robofdc.campaign import build_campaign, load_campaign, point_scenario, run_campaign
 from robofdc.campaign.control_design import CHAIN, point_control_settings
 from robofdc.campaign.control_results import (FIGURE_FILE, METRICS_FILE,
-                                              write_control_results)
+                                              load_control_results, write_control_results)
 from robofdc.campaign.design import point_sections
 from robofdc.campaign.tasks import SHARDS, shard_path
 from robofdc.errors import ConfigError
@@ -111,6 +111,25 @@ def test_resume_recomputes_only_the_missing_shard(done, tmp_path):
     write_control_results(load_campaign(path), out, figures=False)
     assert json.loads((out / METRICS_FILE).read_text()) == \
         json.loads((ref / METRICS_FILE).read_text())
+
+
+def test_report_section_shows_the_order_and_the_figure(done, tmp_path):
+    from robofdc.report import render
+    from robofdc.report.control_campaign import FIGURE, section
+    _, out, _ = done
+    doc, fig = load_control_results(out)
+    html = section({"control_campaign": doc, "control_campaign_dir": str(out)}, {FIGURE: fig})
+    assert html.startswith("<h2>Control campaign") and "data:image/png;base64," in html
+    for f in FAULTS:
+        o = doc["order"][f]
+        assert f"{o['chain']['holds']} ({100 * o['chain']['share']:.1f} %)" in html
+    assert "PUMA" not in html and "puma560: none stated by the model" in html
+    assert section({}, {}) == ""
+    assert "Control campaign" in render({"control_campaign": doc}, {FIGURE: fig})
+    assert "Control campaign" not in render({}, {})
+    with pytest.raises(ConfigError) as e:
+        load_control_results(tmp_path)
+    assert str(e.value).startswith("--control-campaign: expected a finished control campaign")
 
 
 def test_the_full_example_is_a_valid_design():

@@ -98,6 +98,8 @@ def test_bad_arguments_write_nothing(tmp_path):
         rp.reproduce(f, scale="smoke", progress=False)
     with pytest.raises(ConfigError, match="--seed"):
         rp.reproduce(tmp_path / "o", scale="smoke", seed=-1, progress=False)
+    with pytest.raises(ConfigError, match="^--control-campaign: expected a finished control"):
+        rp.reproduce(tmp_path / "o", scale="smoke", progress=False, control_campaign=tmp_path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
 
 

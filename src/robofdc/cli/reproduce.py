@@ -13,6 +13,8 @@ EXAMPLES = """
 robofdc reproduce --out out/rep
 # at paper scale (2,000,000 samples), another seed
 robofdc reproduce --out out/paper --scale paper --seed 1
+# with a finished control campaign's order table and figure in the report
+robofdc reproduce --out out/rep --control-campaign out/control-campaign
 """
 
 
@@ -28,6 +30,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--config", type=Path, help="TOML configuration: scenario sections, "
                    "[observers], [diagnosis], [control] (keys: `robofdc config`)")
     add_robot_flag(p)
+    p.add_argument("--control-campaign", type=Path, metavar="DIR",
+                   help="a finished control campaign's directory (robofdc campaign with "
+                   "[campaign] kind = \"control\"): the report shows its order table and "
+                   "figure (it is not run here)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
 
@@ -39,7 +45,8 @@ def run(args: argparse.Namespace) -> int:
     scale_plan(args.scale)  # refuse a bad scale before any work
     metrics = reproduce(args.out, scale=args.scale, seed=args.seed, config=args.config,
                         progress=not args.no_progress,
-                        overrides={"robot": robot_overrides(args), "model": model_overrides(args)})
+                        overrides={"robot": robot_overrides(args), "model": model_overrides(args)},
+                        control_campaign=args.control_campaign)
     print(summary_table(metrics))
     print(f"report: {metrics['report_path']}")
     failed = [n for n, s in metrics["stages"].items() if s.get("status") == "failed"]

@@ -49,6 +49,8 @@ from pathlib import Path
 from typing import Any
 
 from robofdc.errors import bad
+from robofdc.io import commit_directory as _commit_dir
+from robofdc.io import remove_stale_directories as _clean_stale
 from robofdc.provenance import jsonable, peak_rss_mib, provenance, split_timings
 
 #: Names of the figures of the report, paper figure -> file name in ``figures/``.
@@ -73,10 +75,7 @@ _STAGE_FIGURES: dict[str, tuple[str, str]] = {
     "extra_hvso": ("diagnosis", "residuals_HVSO.png"),
     "fig06": ("diagnosis", "energies.png"), "detectability": ("diagnosis", "detectability.png"),
     "fig07": ("diagnosis", "confusion.png"), "quality": ("diagnosis", "quality.png"),
-    "fig08": ("control", "fig08_position_tracking.png"),
-    "fig09": ("control", "fig09_actuator_position_difference.png"),
-    "fig10": ("control", "fig10_sensor_position_difference.png"),
-    "fig11": ("control", "fig11_actuator-sensor_position_difference.png"),
+    **{k: ("control", FIGURE_FILES[k]) for k in ("fig08", "fig09", "fig10", "fig11")},
 }
 @dataclass(frozen=True)
 class ScalePlan:
@@ -213,33 +212,6 @@ class _Progress:
             self.bar = None
 
 
-# --- output directory -------------------------------------------------------------------
-
-def _clean_stale(final: Path) -> None:
-    """Remove ``.<name>.partial-*`` / ``.<name>.old-*`` left by killed runs."""
-    for p in final.parent.glob(f".{final.name}.partial-*"):
-        shutil.rmtree(p, ignore_errors=True)
-    for p in final.parent.glob(f".{final.name}.old-*"):
-        shutil.rmtree(p, ignore_errors=True)
-
-
-def _commit_dir(tmp: Path, final: Path) -> None:
-    """Rename ``tmp`` to ``final``, replacing a previous ``final`` only once ``tmp`` is whole."""
-    old = None
-    if final.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{final.name}.old-", dir=final.parent))
-        os.rmdir(old)
-        os.replace(final, old)
-    try:
-        os.replace(tmp, final)
-    except BaseException:
-        if old is not None and not final.exists():
-            os.replace(old, final)
-        raise
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-
-
 # --- stages -----------------------------------------------------------------------------
 
 def _stage_simulate(scenario, work: Path, prog: _Progress) -> dict:
@@ -342,7 +314,8 @@ class _Missing(Exception):
 
 def reproduce(out_dir: str | Path, *, scale: str | ScalePlan = "quick", seed: int = 0,
               config: str | Path | None = None, progress: bool = True,
-              overrides: Mapping[str, Mapping[str, Any]] | None = None) -> dict:
+              overrides: Mapping[str, Mapping[str, Any]] | None = None,
+              control_campaign: str | Path | None = None) -> dict:
     """Run the paper's pipeline end to end and write its report.
 
     Parameters
@@ -363,6 +336,9 @@ def reproduce(out_dir: str | Path, *, scale: str | ScalePlan = "quick", seed: in
         Progress bars (tqdm) and stage messages on stderr.
     overrides : mapping, optional
         Section -> keys that win over the configuration's (``--robot``, ``--model``).
+    control_campaign : path, optional
+        A finished control campaign's directory (not run here): its metrics go to
+        ``control_campaign``, its order table and figure to the report.
 
     Returns
     -------
@@ -379,6 +355,7 @@ def reproduce(out_dir: str | Path, *, scale: str | ScalePlan = "quick", seed: in
     ConfigError
         Bad scale, seed, configuration or output path (before any computation).
     """
+    from robofdc.campaign.control_results import load_control_results
     from robofdc.config import to_toml
     from robofdc.diagnosis import check_references, check_samples, check_time_base
     from robofdc.params import check_int
@@ -397,6 +374,7 @@ def reproduce(out_dir: str | Path, *, scale: str | ScalePlan = "quick", seed: in
     check_time_base(scenario, sections["diagnosis"])
     check_references(scenario, sections["diagnosis"], per_run_elsewhere=True)
     toml = to_toml(sections)
+    campaign = None if control_campaign is None else load_control_results(control_campaign)
 
     prog = _Progress(progress)
     final.parent.mkdir(parents=True, exist_ok=True)
@@ -465,6 +443,11 @@ def reproduce(out_dir: str | Path, *, scale: str | ScalePlan = "quick", seed: in
                 dst = work / "figures" / FIGURE_FILES[key]
                 shutil.copyfile(p, dst)
                 figures[FIGURE_FILES[key]] = dst
+        if campaign is not None:  # a finished control campaign's order table and figure
+            result["control_campaign"], fig = campaign
+            result["control_campaign_dir"] = str(Path(control_campaign).absolute())
+            if fig is not None:
+                figures[fig.name] = Path(shutil.copy(fig, work / "figures" / fig.name))
         metrics: dict[str, Any] = {
             "schema": "robofdc.reproduce/1",
             "scale": plan.name, "seed": seed, "robot": scenario.robot.title,

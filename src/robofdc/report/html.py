@@ -10,13 +10,16 @@ shown in cells marked *quoted*.
 from __future__ import annotations
 
 import base64
-import html
-import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from robofdc.report import paper
+from robofdc.report import control_campaign, paper
+from robofdc.report.markup import escape as _e
+from robofdc.report.markup import num as _num
+from robofdc.report.markup import pct as _pct
+from robofdc.report.markup import table as _table
+from robofdc.report.markup import td as _td
 
 #: The report's figures in display order: ``(file name, caption)``.
 FIGURES: tuple[tuple[str, str], ...] = (
@@ -60,35 +63,6 @@ figcaption{font-size:.9em;color:#444}
 pre{background:#f6f8fa;padding:.7em;overflow-x:auto;font-size:.85em}
 ul.diff li{margin:.25em 0}
 """
-
-
-def _e(x: Any) -> str:
-    return html.escape(str(x), quote=True)
-
-
-def _pct(frac: float | None) -> str:
-    if frac is None or (isinstance(frac, float) and not math.isfinite(frac)):
-        return "-"
-    return f"{100.0 * frac:.1f}"
-
-
-def _num(x: float | None, fmt: str = ".3g") -> str:
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "-"
-    return format(x, fmt)
-
-
-def _table(head: Sequence[str], rows: Sequence[Sequence[str]], head_cls: Sequence[str] = ()
-           ) -> str:
-    """An HTML table; cells are given as already-built ``<td ...>...</td>`` strings."""
-    hc = list(head_cls) + [""] * (len(head) - len(head_cls))
-    th = "".join(f'<th class="{c}">{h}</th>' for h, c in zip(head, hc))
-    body = "".join("<tr>" + "".join(r) + "</tr>" for r in rows)
-    return f"<table><thead><tr>{th}</tr></thead><tbody>{body}</tbody></table>"
-
-
-def _td(text: str, cls: str = "") -> str:
-    return f'<td class="{cls}">{text}</td>' if cls else f"<td>{text}</td>"
 
 
 def _missing(stage: Mapping[str, Any] | None, what: str) -> str:
@@ -487,10 +461,11 @@ def render(metrics: Mapping[str, Any], figures: Mapping[str, str | Path]) -> str
         '<span class="badge">quoted</span> are copied from the paper and were not '
         "computed here.</p>",
         _section_differences(metrics), _section_table3(metrics), _section_table4(metrics),
-        _section_ftc(metrics), _section_detection(metrics), _section_figures(figures),
+        _section_ftc(metrics), control_campaign.section(metrics, figures),
+        _section_detection(metrics), _section_figures(figures),
         _section_record(metrics), "</body></html>",
     ]
-    return "\n".join(parts)
+    return "\n".join(p for p in parts if p)
 
 
 def write(path: str | Path, metrics: Mapping[str, Any], figures: Mapping[str, str | Path]) -> Path:
