@@ -47,7 +47,7 @@ from robofdc.errors import bad
 from robofdc.fuzzy import table2_pd
 from robofdc.fuzzy.engine import evaluate_into, fuzzy_scratch
 # the observers' single-robot step (one kernel for VSO..ANHVSO), for RealTimeLoop
-from robofdc.observers.base import _advance as _observer_advance
+from robofdc.observers.base import advance_into
 from robofdc.robots import RobotModel
 from robofdc.sim.interfaces import CompiledController, ObserverOutput
 from robofdc.sim.plant import use_parallel
@@ -115,10 +115,11 @@ def adaptive_switching(v2, df, mu, phi):
     return -df * mu * min(max(s, -1.0), 1.0)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def bvsc_core(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr,
               y_prev, v_meas, v_hat, s1, a, u_pi, theta_f, theta_s, offset, hold, g, flags,
-              o_y_prev, o_vm, o_v, o_s1, o_a, o_upi, o_thf, o_ths, o_off, o_hold, tau):
+              o_y_prev, o_vm, o_v, o_s1, o_a, o_upi, o_thf, o_ths, o_off, o_hold, tau,
+              work, pd_f, pd_w, ad_f, ad_w):
     """One tick of the backstepping family for one robot (all arrays of shape (n,)).
 
     Parameters
@@ -139,6 +140,11 @@ def bvsc_core(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr,
         Parts switched on, indexed by the ``F_*`` constants.
     o_y_prev .. o_off : state out, in field order (may alias the inputs)
     tau : torque out, N*m
+    work : ndarray of shape (4, n)
+        Scratch.
+    pd_f, pd_w, ad_f, ad_w : ndarray
+        Scratch of the two fuzzy systems (:func:`~robofdc.fuzzy.engine.fuzzy_scratch`);
+        the caller allocates all scratch (the real-time tick once, up front).
     """
     n = y.shape[0]
     dt = g[G_DT]
@@ -147,12 +153,10 @@ def bvsc_core(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr,
     z1 = g[G_Z1]
     z2 = g[G_Z2]
     z3 = g[G_Z3]
-    pos = np.empty(n)
-    vel = np.empty(n)
-    acc = np.empty(n)
-    extra = np.empty(n)
-    pd_f, pd_w = fuzzy_scratch(fz_pd)
-    ad_f, ad_w = fuzzy_scratch(fz_ad)
+    pos = work[0]
+    vel = work[1]
+    acc = work[2]
+    extra = work[3]
     # a sensor jump on any joint: the observer re-converges onto the shifted
     # measurement and its fault estimate (M_nom Delta, coupled through M) carries a
     # transient that is no torque; the compensation is frozen for G_HOLD ticks
@@ -240,10 +244,14 @@ def bvsc_batch(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr,
                o_y_prev, o_vm, o_v, o_s1, o_a, o_upi, o_thf, o_ths, o_off, o_hold, tau):
     """:func:`bvsc_core` for each row of (n_runs, n) arrays."""
     for r in nb.prange(y.shape[0]):
+        work = np.empty((4, y.shape[1]))
+        pd_f, pd_w = fuzzy_scratch(fz_pd)
+        ad_f, ad_w = fuzzy_scratch(fz_ad)
         bvsc_core(p, fz_pd, fz_ad, y[r], x2[r], theta[r], qr[r], qdr[r], qddr[r],
                   y_prev[r], v_meas[r], v_hat[r], s1[r], a[r], u_pi[r], theta_f[r], theta_s[r],
                   offset[r], hold[r], g, flags, o_y_prev[r], o_vm[r], o_v[r], o_s1[r], o_a[r],
-                  o_upi[r], o_thf[r], o_ths[r], o_off[r], o_hold[r], tau[r])
+                  o_upi[r], o_thf[r], o_ths[r], o_off[r], o_hold[r], tau[r], work, pd_f, pd_w,
+                  ad_f, ad_w)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -251,11 +259,15 @@ def bvsc_serial(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr,
                 y_prev, v_meas, v_hat, s1, a, u_pi, theta_f, theta_s, offset, hold, g, flags,
                 o_y_prev, o_vm, o_v, o_s1, o_a, o_upi, o_thf, o_ths, o_off, o_hold, tau):
     """:func:`bvsc_batch` in one thread, for small batches (``use_parallel``)."""
+    work = np.empty((4, y.shape[1]))
+    pd_f, pd_w = fuzzy_scratch(fz_pd)
+    ad_f, ad_w = fuzzy_scratch(fz_ad)
     for r in range(y.shape[0]):
         bvsc_core(p, fz_pd, fz_ad, y[r], x2[r], theta[r], qr[r], qdr[r], qddr[r],
                   y_prev[r], v_meas[r], v_hat[r], s1[r], a[r], u_pi[r], theta_f[r], theta_s[r],
                   offset[r], hold[r], g, flags, o_y_prev[r], o_vm[r], o_v[r], o_s1[r], o_a[r],
-                  o_upi[r], o_thf[r], o_ths[r], o_off[r], o_hold[r], tau[r])
+                  o_upi[r], o_thf[r], o_ths[r], o_off[r], o_hold[r], tau[r], work, pd_f, pd_w,
+                  ad_f, ad_w)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -269,9 +281,13 @@ def bvsc_tick(prm, s, r, y, est, qr, qdr, qddr, tau):
         theta = est[2]
         if with_network:  # lumped_disturbance: Theta_hat + tau_nn
             theta = est[2] + est[5]
+    work = np.empty((4, y.shape[0]))
+    pd_f, pd_w = fuzzy_scratch(fz_pd)
+    ad_f, ad_w = fuzzy_scratch(fz_ad)
     bvsc_core(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr, s[0][r], s[1][r], s[2][r], s[3][r],
               s[4][r], s[5][r], s[6][r], s[7][r], s[8][r], s[9][r], g, flags, s[0][r], s[1][r],
-              s[2][r], s[3][r], s[4][r], s[5][r], s[6][r], s[7][r], s[8][r], s[9][r], tau)
+              s[2][r], s[3][r], s[4][r], s[5][r], s[6][r], s[7][r], s[8][r], s[9][r], tau, work,
+              pd_f, pd_w, ad_f, ad_w)
 
 
 def lumped_disturbance(est: ObserverOutput, network) -> np.ndarray:
@@ -509,19 +525,33 @@ class RealTimeLoop:
         self.controller = controller
         self.observer = observer
         self.dt = float(dt)
-        self._cstate = tuple(a[0].copy() for a in controller.init(y0, ref0, dt))
-        # one robot: (1, ...) arrays -> their row; per-run scalars (1,) -> length-1 views
-        self._ostate = tuple((a[0] if a.ndim >= 2 else a[0:1]).copy()
-                             for a in observer.init(y0, dt))
         n = y0.shape[1]
-        self._tmp = np.empty((9, n))
-        self._theta = np.empty(n)
-        self._x2 = np.empty(n)
+        cstate = [a[0] for a in controller.init(y0, ref0, dt)]
+        # one robot: (1, ...) arrays -> their row; per-run scalars (1,) -> length-1
+        ostate = [a[0] if a.ndim >= 2 else a[0:1] for a in observer.init(y0, dt)]
+        # every mutable array in one buffer, one argument: numba unboxes each array
+        # argument on every call (12 arguments, two of them tuples, cost 2.6 us a call)
+        scratch = [a for fz in (controller._fz[0], controller._fz[1], observer._fz)
+                   for a in fuzzy_scratch(fz)]
+        parts = (cstate + ostate + [np.empty((9, n)), np.empty(n), np.empty(n),
+                                    np.empty((4, n))] + scratch)
+        sizes = [a.size for a in parts]
+        offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        self._buf = np.empty(int(offsets[-1]))
+        views = []
+        for a, o in zip(parts, offsets[:-1]):
+            v = self._buf[o:o + a.size].reshape(a.shape)
+            v[...] = a
+            views.append(v)
+        self._cstate = tuple(views[:10])
+        self._ostate = tuple(views[10:22])
         self._tau = np.empty(n)
         self._tick = _make_tick(controller.model.params, controller._fz[0], controller._fz[1],
                                 controller.gain_vector(dt), controller.flags(), observer._kind,
                                 observer._use_nn, observer._uses_fuzzy, observer._gv,
-                                observer.nominal.params, observer._net, observer._fz, self.dt)
+                                observer.nominal.params, observer._net, observer._fz, self.dt,
+                                n, tuple(int(o) for o in offsets[:-1]),
+                                tuple(a.size for a in scratch))
 
     def step(self, y: np.ndarray, q_ref: np.ndarray, qd_ref: np.ndarray, qdd_ref: np.ndarray,
              tau_meas: np.ndarray | None = None) -> np.ndarray:
@@ -541,28 +571,71 @@ class RealTimeLoop:
         ndarray of shape (n_joints,)
             Torque to apply, N*m (an internal buffer, overwritten by the next call).
         """
-        self._tick(self._ostate, self._tmp, self._cstate, y, q_ref, qd_ref, qdd_ref,
-                   self._tau if tau_meas is None else tau_meas, tau_meas is None,
-                   self._theta, self._x2, self._tau)
+        self._tick(self._buf, y, q_ref, qd_ref, qdd_ref,
+                   self._tau if tau_meas is None else tau_meas, tau_meas is None, self._tau)
         return self._tau
 
 
-def _make_tick(p, fz_pd, fz_ad, g, flags, kind, use_nn, use_fz, gv, po, net, fzo, dt):
-    """Compile one tick with the immutable arguments frozen in as constants."""
+# the observer's tick compiled as a call: numba cannot inline into the real-time tick's
+# closure
+_advance_call = nb.njit(cache=True, nogil=True)(advance_into.py_func)
+
+
+def _make_tick(p, fz_pd, fz_ad, g, flags, kind, use_nn, use_fz, gv, po, net, fzo, dt, n, off,
+               fsz):
+    """Compile one tick with the immutable arguments frozen in as constants.
+
+    ``off``: offsets in the state buffer of the 10 controller arrays, the 12 observer
+    arrays (``ObserverState`` order; ``mass`` of n x n, ``age`` of 1), the observer's
+    scratch (9 x n), the two feedback buffers (n each), the controller's scratch (4 x n)
+    and the fuzzy scratch ``(f, work)`` of Table 2, Eq. 58's system and Table 1, of
+    sizes ``fsz``. The tick allocates nothing.
+    """
+    m = n * n
 
     @nb.njit
-    def tick(ostate, tmp, c, y, qr, qdr, qddr, tau_obs, use_cmd, theta_buf, x2_buf, tau):
-        # ObserverState order: x1, x2, delta, z, mass, r, theta, ...: the output
-        # (formed before the step), as Observer.output gives it
-        x2 = ostate[1]
-        th = ostate[6]
-        for i in range(y.shape[0]):
+    def tick(buf, y, qr, qdr, qddr, tau_obs, use_cmd, tau):
+        c0 = buf[off[0]:off[0] + n]
+        c1 = buf[off[1]:off[1] + n]
+        c2 = buf[off[2]:off[2] + n]
+        c3 = buf[off[3]:off[3] + n]
+        c4 = buf[off[4]:off[4] + n]
+        c5 = buf[off[5]:off[5] + n]
+        c6 = buf[off[6]:off[6] + n]
+        c7 = buf[off[7]:off[7] + n]
+        c8 = buf[off[8]:off[8] + n]
+        c9 = buf[off[9]:off[9] + n]
+        x1 = buf[off[10]:off[10] + n]
+        x2 = buf[off[11]:off[11] + n]
+        dl = buf[off[12]:off[12] + n]
+        z = buf[off[13]:off[13] + n]
+        mass = buf[off[14]:off[14] + m].reshape((n, n))
+        r = buf[off[15]:off[15] + n]
+        th = buf[off[16]:off[16] + n]
+        wp = buf[off[17]:off[17] + n]
+        up = buf[off[18]:off[18] + n]
+        age = buf[off[19]:off[19] + 1]
+        tnn = buf[off[20]:off[20] + n]
+        ro = buf[off[21]:off[21] + n]
+        tmp = buf[off[22]:off[22] + 9 * n].reshape((9, n))
+        theta_buf = buf[off[23]:off[23] + n]
+        x2_buf = buf[off[24]:off[24] + n]
+        work = buf[off[25]:off[25] + 4 * n].reshape((4, n))
+        pd_f = buf[off[26]:off[26] + fsz[0]]
+        pd_w = buf[off[27]:off[27] + fsz[1]]
+        ad_f = buf[off[28]:off[28] + fsz[2]]
+        ad_w = buf[off[29]:off[29] + fsz[3]]
+        ob_f = buf[off[30]:off[30] + fsz[4]]
+        ob_w = buf[off[31]:off[31] + fsz[5]]
+        # the observer's output (formed before the step), as Observer.output gives it
+        for i in range(n):
             theta_buf[i] = th[i]
             x2_buf[i] = x2[i]
         bvsc_core(p, fz_pd, fz_ad, y, x2_buf, theta_buf, qr, qdr, qddr,
-                  c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], g, flags,
-                  c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], tau)
+                  c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, g, flags,
+                  c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, tau, work, pd_f, pd_w, ad_f, ad_w)
         tq = tau if use_cmd else tau_obs
-        _observer_advance(kind, use_nn, use_fz, gv, po, net, fzo, *ostate, y, tq, dt, tmp)
+        _advance_call(kind, use_nn, use_fz, gv, po, net, fzo, x1, x2, dl, z, mass, r, th,
+                      wp, up, age, tnn, ro, y, tq, dt, tmp, ob_f, ob_w)
 
     return tick

@@ -177,6 +177,19 @@ def _advance(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th, w
 
     ``age`` is a length-1 view of the run's tick counter; ``tmp`` scratch (8, n).
     """
+    if use_fz:
+        ff, fw = fuzzy_scratch(fz)
+    else:  # not read
+        ff = fw = tmp[0]
+    advance_into(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th, wp, up,
+                 age, tnn, ro, y, tau, dt, tmp, ff, fw)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def advance_into(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th, wp, up,
+                 age, tnn, ro, y, tau, dt, tmp, ff, fw):
+    """:func:`_advance` over caller-provided fuzzy scratch ``ff, fw``
+    (:func:`~robofdc.fuzzy.engine.fuzzy_scratch` of ``fz``): allocates nothing."""
     n = x1.shape[0]
     if age[0] == 1.0:
         # two-sample start-up: the first difference of the measurements is the initial
@@ -213,7 +226,6 @@ def _advance(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th, w
     if use_fz:  # Eq. 18-20: Upsilon from the scaled residual and its rate (Table 1)
         ke = gv[_G_KE]
         ked = gv[_G_KED]
-        ff, fw = fuzzy_scratch(fz)
         for i in range(n):
             up[i] = evaluate_into(fz, ke * w[i], ked * (w[i] - wp[i]) / dt, ff, fw)
             wp[i] = w[i]
