@@ -327,6 +327,7 @@ def _run_batch(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th,
     N, T, n = Y.shape
     for k in nb.prange(N):
         tmp = np.empty((8, n))
+        ff, fw = fuzzy_scratch(fz)  # once per run, not per tick
         a1 = x1[k]
         a2 = x2[k]
         for t in range(T):
@@ -337,9 +338,9 @@ def _run_batch(kind, use_nn, use_fz, gv, p, net, fz, x1, x2, dl, z, mass, r, th,
                 o_pres[k, t, i] = Y[k, t, i] - a1[i]
                 o_tres[k, t, i] = ro[k, i]
                 o_tnn[k, t, i] = tnn[k, i]
-            _advance(kind, use_nn, use_fz, gv, p, net, fz, a1, a2, dl[k], z[k], mass[k],
-                     r[k], th[k], wp[k], up[k], age[k:k + 1], tnn[k], ro[k], Y[k, t], TAU[k, t],
-                     dt, tmp)
+            advance_into(kind, use_nn, use_fz, gv, p, net, fz, a1, a2, dl[k], z[k], mass[k],
+                         r[k], th[k], wp[k], up[k], age[k:k + 1], tnn[k], ro[k], Y[k, t],
+                         TAU[k, t], dt, tmp, ff, fw)
 
 
 @nb.njit(cache=True, nogil=True)
