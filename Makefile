@@ -3,6 +3,8 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 OUT    ?= out
+# test processes (pytest-xdist; a module stays in one process, its fixtures built once)
+TEST_JOBS ?= 2
 
 .PHONY: run test bench docs install install-test clean
 
@@ -32,7 +34,7 @@ run: $(VENV)/.installed
 # The report test opens the report in headless Chromium (Debian packages).
 test: $(VENV)/.installed-test
 	sh tools/ensure_chromium.sh || echo "chromium unavailable: the browser test will skip"
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(TEST_JOBS) --dist loadfile
 
 # The documentation site (mkdocs.yml): docs/*.md, the API reference from the docstrings,
 # the tutorials; open site/index.html. --strict: any warning fails the build.

@@ -34,8 +34,8 @@ and scikit-fuzzy (about 30 ms per evaluation) in one run: for Table 1 at 1001 po
 the prefix sums are about 4x faster than the grid pass, for Table 2 about 1.3x.
 :func:`evaluate_scalar` allocates its scratch and, called from another kernel,
 reference-counts the system's arrays on every call; kernels that evaluate a system
-once per joint allocate the scratch once (:func:`fuzzy_scratch`) and call the inlined
-:func:`evaluate_into`. No function holds shared state, all release the GIL, so threads
+once per joint allocate the scratch once (:func:`fuzzy_scratch`) and call
+:func:`evaluate_into` (compiled once, its helpers inlined into it). No function holds shared state, all release the GIL, so threads
 may call them concurrently.
 
 Conventions
@@ -372,15 +372,18 @@ def _add_crossing(
     return n + 1
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def evaluate_into(
     fz: CompiledFuzzy, e: float, de: float, f: np.ndarray, work: np.ndarray
 ) -> float:
     """:func:`evaluate_scalar` over caller-provided scratch (from :func:`fuzzy_scratch`).
 
     For kernels that evaluate a system many times per call (one per joint): the
-    scratch is allocated once, and the body is inlined into the caller, which saves
-    the reference counting of the system's arrays on every call.
+    scratch is allocated once. Its helpers are inlined into it; it is not inlined
+    into its callers: numba inlines at IR level, and every call site of this body
+    re-types and re-optimises the whole tree (measured: the backstepping tick took
+    97 s to compile with its three sites inlined, 2.5 s calling it; the closed-loop
+    tick costs the same, the offline ANHVSO pass about 7 % more).
 
     ``f`` holds the aggregated set on the grid (``n_points`` float64 entries; one for
     ordered systems, which do not use it), ``work`` at least :func:`_work_size`.
