@@ -372,7 +372,7 @@ def _add_crossing(
     return n + 1
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def evaluate_into(
     fz: CompiledFuzzy, e: float, de: float, f: np.ndarray, work: np.ndarray
 ) -> float:
@@ -382,8 +382,11 @@ def evaluate_into(
     scratch is allocated once. Its helpers are inlined into it; it is not inlined
     into its callers: numba inlines at IR level, and every call site of this body
     re-types and re-optimises the whole tree (measured: the backstepping tick took
-    97 s to compile with its three sites inlined, 2.5 s calling it; the closed-loop
-    tick costs the same, the offline ANHVSO pass about 7 % more).
+    97 s to compile with its three sites inlined, 2.5 s calling it). It is compiled
+    without numba's reference counting (it allocates nothing; its callers hold the
+    arrays): a call then costs no atomic counting of the system's arrays, and measured
+    as fast as the inlined body (``bench/bench_fuzzy.py``: 0.94-1.03 against
+    1.01-1.04 us per Table 1 evaluation from an njit loop, in the same run).
 
     ``f`` holds the aggregated set on the grid (``n_points`` float64 entries; one for
     ordered systems, which do not use it), ``work`` at least :func:`_work_size`.
