@@ -115,7 +115,7 @@ def adaptive_switching(v2, df, mu, phi):
     return -df * mu * min(max(s, -1.0), 1.0)
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, _nrt=False)
 def bvsc_core(p, fz_pd, fz_ad, y, x2, theta, qr, qdr, qddr,
               y_prev, v_meas, v_hat, s1, a, u_pi, theta_f, theta_s, offset, hold, g, flags,
               o_y_prev, o_vm, o_v, o_s1, o_a, o_upi, o_thf, o_ths, o_off, o_hold, tau,
@@ -578,7 +578,7 @@ class RealTimeLoop:
 
 # the observer's tick compiled as a call: numba cannot inline into the real-time tick's
 # closure
-_advance_call = nb.njit(cache=True, nogil=True)(advance_into.py_func)
+_advance_call = nb.njit(cache=True, nogil=True, _nrt=False)(advance_into.py_func)
 
 
 def _make_tick(p, fz_pd, fz_ad, g, flags, kind, use_nn, use_fz, gv, po, net, fzo, dt, n, off,

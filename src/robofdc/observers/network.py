@@ -175,13 +175,16 @@ def network_features(q: np.ndarray, qd: np.ndarray, tau: np.ndarray, v_sign: flo
     return np.concatenate([q, qd, np.tanh(qd / v_sign), tau], axis=-1)
 
 
-@nb.njit(cache=True, nogil=True)
+# no reference counting and no allocation (the scaled input lives on the stack): the
+# observers' tick calls it once per robot and tick, the real-time loop included
+@nb.njit(cache=True, nogil=True, _nrt=False)
 def network_torque(x_mean, x_scale, w1, b1, w2, b2, y_mean, y_scale, v_sign, x_lo, x_hi,
                    q, qd, tau, out):
-    """Eq. 15 for one robot (numba): ``out`` (n,) <- ``tau_nn(q, qd, tau)``, N*m."""
+    """Eq. 15 for one robot (numba): ``out`` (n,) <- ``tau_nn(q, qd, tau)``, N*m.
+    Allocates nothing (``n <= dynamics.MAX_JOINTS``)."""
     n = q.shape[0]
     m = w1.shape[0]
-    u = np.empty(4 * n)
+    u = dyn._stack_array(1, 4 * n)[0]
     vs = v_sign[0]
     for i in range(n):
         qi = min(max(q[i], x_lo[i]), x_hi[i])
