@@ -6,7 +6,7 @@ OUT    ?= out
 # test processes (pytest-xdist; a module stays in one process, its fixtures built once)
 TEST_JOBS ?= 2
 
-.PHONY: run test bench docs install install-test clean
+.PHONY: run test bench docs install install-test clean clean-numba
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -44,5 +44,10 @@ docs: $(VENV)/.installed-docs
 bench: $(VENV)/.installed-test
 	$(PY) bench/run.py
 
-clean:
+# numba's on-disk caches: numba does not see a change in a function that a cached kernel
+# calls, so a checkout updated in place should drop them (make clean-numba)
+clean-numba:
+	find src bench tests -name '*.nb[ic]' -delete
+
+clean: clean-numba
 	rm -rf $(VENV) $(OUT) .pytest_cache site
