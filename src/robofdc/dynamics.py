@@ -273,7 +273,7 @@ def _axis_turn(joint: object, index: int) -> np.ndarray | None:
 # reference count, ~30 to 100 atomic operations per call here (measured: forward
 # dynamics 0.84 us with them, 0.53 us without, single-threaded), and threads sharing
 # ``p`` would contend on them. Without NRT a kernel cannot allocate, so its scratch
-# lives on the stack (:func:`_stack_array`).
+# lives on the stack (:func:`stack_array`).
 _kjit = numba.njit(cache=True, fastmath=False, _nrt=False)
 # The batch loops too, so that the row views ``q[k]`` cost no shared atomic operations.
 _pjit = numba.njit(cache=True, fastmath=False, parallel=True, _nrt=False)
@@ -313,12 +313,15 @@ _STACK_DOUBLES = (MAX_JOINTS + 1) * max(_W + MAX_JOINTS, _AW)
 
 
 @intrinsic
-def _stack_array(typingctx, rows, cols):
+def stack_array(typingctx, rows, cols):
     """A C-contiguous float64 ``(rows, cols)`` array in a fixed stack buffer.
 
     The buffer holds ``_STACK_DOUBLES`` values and is allocated once in the calling
     function's entry block (so it costs nothing per call, also in loops); the
-    array has no reference-counted owner and must not outlive the function.
+    array has no reference-counted owner and must not outlive the function. For
+    kernels compiled without NRT (which cannot allocate), here and in
+    :func:`robofdc.observers.network.network_torque`; ``rows * cols`` at most
+    ``_STACK_DOUBLES`` (1881).
     """
     arrty = types.Array(types.float64, 2, "C")
 
@@ -464,7 +467,7 @@ def _frames(p, q, out):
     """Scratch rows with the rotations of :func:`_rotations`, and whether the chain fits
     in them (if not, ``out`` is set to NaN)."""
     n = min(q.shape[0], MAX_JOINTS)
-    w = _stack_array(n, _W + n)
+    w = stack_array(n, _W + n)
     if q.shape[0] > MAX_JOINTS:
         out[:] = np.nan
         return w, False
@@ -885,7 +888,7 @@ def cholesky_solve(m, b, out):
     if n > MAX_JOINTS:
         out[:] = np.nan
         return
-    l = _stack_array(n, n)
+    l = stack_array(n, n)
     for i in range(n):
         for j in range(i + 1):
             l[i, j] = m[i, j]
@@ -917,7 +920,7 @@ def _forward_dynamics_aba(p, q, qd, tau, out):
     if n > MAX_JOINTS:
         out[:] = np.nan
         return
-    w = _stack_array(n + 1, _AW)
+    w = stack_array(n + 1, _AW)
     t = w[n]
     _rotations(p, q, w)
     # pass 1: velocities, velocity-product accelerations, rigid inertias, bias forces

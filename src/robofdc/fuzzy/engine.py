@@ -35,8 +35,9 @@ the prefix sums are about 4x faster than the grid pass, for Table 2 about 1.3x.
 :func:`evaluate_scalar` allocates its scratch and, called from another kernel,
 reference-counts the system's arrays on every call; kernels that evaluate a system
 once per joint allocate the scratch once (:func:`fuzzy_scratch`) and call
-:func:`evaluate_into` (compiled once, its helpers inlined into it). No function holds shared state, all release the GIL, so threads
-may call them concurrently.
+:func:`evaluate_into` (compiled once, its helpers inlined into it, without reference
+counting). No function holds shared state, all release the GIL, so threads may call
+them concurrently.
 
 Conventions
 -----------

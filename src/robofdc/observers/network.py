@@ -184,7 +184,7 @@ def network_torque(x_mean, x_scale, w1, b1, w2, b2, y_mean, y_scale, v_sign, x_l
     Allocates nothing (``n <= dynamics.MAX_JOINTS``)."""
     n = q.shape[0]
     m = w1.shape[0]
-    u = dyn._stack_array(1, 4 * n)[0]
+    u = dyn.stack_array(1, 4 * n)[0]
     vs = v_sign[0]
     for i in range(n):
         qi = min(max(q[i], x_lo[i]), x_hi[i])
